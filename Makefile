@@ -1,0 +1,31 @@
+# The README's two commands are `make demo` and `make test`; both set up first.
+SHELL := /bin/bash
+RUN := source scripts/env.sh &&
+
+.PHONY: setup demo test test-fast bench figures lock clean
+
+setup:
+	@bash scripts/setup.sh
+
+demo: setup
+	@./folding-cell demo
+
+test: setup
+	@$(RUN) python -m pytest folding_cell/test
+
+test-fast: setup
+	@$(RUN) python -m pytest folding_cell/test -m "not slow"
+
+bench: setup
+	@./folding-cell bench
+
+figures: setup
+	@./folding-cell figure all
+
+lock: setup
+	@( echo "# Pinned versions of every package the set-up installed (pip freeze);"; \
+	   echo "# used as constraints: pip install -r requirements.in -c requirements.lock"; \
+	   .venv/bin/python -m pip freeze ) > requirements.lock
+
+clean:
+	rm -rf build install log

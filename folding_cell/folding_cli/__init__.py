@@ -1,0 +1,1 @@
+"""The ``folding-cell`` command line: one entry point for operators and researchers."""

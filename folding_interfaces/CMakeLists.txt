@@ -1,0 +1,22 @@
+cmake_minimum_required(VERSION 3.16)
+project(folding_interfaces)
+
+find_package(ament_cmake REQUIRED)
+find_package(rosidl_default_generators REQUIRED)
+find_package(builtin_interfaces REQUIRED)
+find_package(std_msgs REQUIRED)
+
+rosidl_generate_interfaces(${PROJECT_NAME}
+  "msg/MaterialEstimate.msg"
+  "msg/FoldTrajectory.msg"
+  "msg/StripPlacement.msg"
+  "msg/ControllerStatus.msg"
+  "msg/FoldOutcome.msg"
+  "srv/EstimateMaterial.srv"
+  "srv/PlanFold.srv"
+  "action/ExecuteFold.action"
+  DEPENDENCIES builtin_interfaces std_msgs
+)
+
+ament_export_dependencies(rosidl_default_runtime)
+ament_package()

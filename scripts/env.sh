@@ -1,0 +1,16 @@
+# Sourced by ./folding-cell and the Makefile: the built workspace's environment.
+# Discovery stays on this machine unless the caller says otherwise.
+_FC_ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+if [[ ! -f "$_FC_ROOT/install/setup.bash" || ! -x "$_FC_ROOT/.venv/bin/python" ]]; then
+    echo "folding-cell: the workspace is not built; run 'make setup' first" >&2
+    return 1 2>/dev/null || exit 1
+fi
+export AMENT_PREFIX_PATH="$_FC_ROOT/.venv${AMENT_PREFIX_PATH:+:$AMENT_PREFIX_PATH}"
+# shellcheck disable=SC1091
+source "$_FC_ROOT/install/setup.bash"
+export PATH="$_FC_ROOT/.venv/bin:$PATH"
+export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
+export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
+export PYTHONUNBUFFERED=1
+export MPLBACKEND=Agg
+unset _FC_ROOT
