@@ -1,0 +1,26 @@
+"""Test-wide settings: an isolated ROS domain per test session, on loopback.
+
+Every pytest session picks its own ROS_DOMAIN_ID before rclpy is imported, so
+concurrent sessions (and a cell an operator runs) never see each other's nodes;
+the nodes the tests start as separate processes inherit it.
+"""
+
+import os
+import random
+
+import pytest
+
+os.environ['ROS_DOMAIN_ID'] = os.environ.get('FOLDING_TEST_DOMAIN_ID') or str(random.randint(1, 100))
+os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+os.environ.setdefault('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')
+os.environ.setdefault('MPLBACKEND', 'Agg')
+
+
+def pytest_configure(config):
+    config.addinivalue_line('markers', 'slow: long-running test (runs in CI; skip locally with -m "not slow")')
+    config.addinivalue_line('markers', 'ros: starts ROS 2 nodes as separate processes over DDS')
+
+
+@pytest.fixture(scope='session')
+def ros_domain_id():
+    return int(os.environ['ROS_DOMAIN_ID'])
