@@ -48,7 +48,7 @@ if [[ "$(cat "$STAMPS/requirements" 2>/dev/null)" != "$want" ]]; then
     log "installing pinned requirements (first run: a few minutes)"
     "${PIP_ENV[@]}" "$VENV/bin/python" -m pip install --quiet --upgrade pip
     "${PIP_ENV[@]}" "$VENV/bin/python" -m pip install --quiet -r requirements.in -c requirements.lock
-    rm -f "$STAMPS/cmake-paths" "$STAMPS/colcon"
+    rm -f "$STAMPS"/cmake-paths "$STAMPS"/colcon-*
     echo "$want" > "$STAMPS/requirements"
 fi
 
@@ -67,20 +67,32 @@ if [[ ! -f "$STAMPS/cmake-paths" ]]; then
     touch "$STAMPS/cmake-paths"
 fi
 
-# 4. colcon build of both packages. Python sources are symlinked, so only the
-#    interfaces and the package metadata trigger a rebuild.
-want="$(find folding_interfaces folding_cell/setup.py folding_cell/setup.cfg folding_cell/package.xml \
-        folding_cell/resource folding_cell/config -type f -print0 | sort -z | xargs -0 cat | sha256sum | cut -d' ' -f1)"
-if [[ "$(cat "$STAMPS/colcon" 2>/dev/null)" != "$want" || ! -f install/setup.bash ]]; then
-    log "colcon build --merge-install"
+# 4. colcon build. Python sources and config files are symlinked, so only a
+#    changed package (its interfaces, metadata or list of config files) is
+#    rebuilt; the interfaces take about a minute, folding_cell seconds.
+tree_hash() { find "$@" -type f -print0 | sort -z | xargs -0 cat | sha256sum | cut -d' ' -f1; }
+declare -A inputs=(
+    [folding_interfaces]="$(tree_hash folding_interfaces)"
+    [folding_cell]="$( (tree_hash folding_cell/setup.py folding_cell/setup.cfg folding_cell/package.xml \
+        folding_cell/resource; ls folding_cell/config) | sha256sum | cut -d' ' -f1)"
+)
+stale=()
+for pkg in folding_interfaces folding_cell; do
+    if [[ "$(cat "$STAMPS/colcon-$pkg" 2>/dev/null)" != "${inputs[$pkg]}" || ! -f install/setup.bash ]]; then
+        stale+=("$pkg")
+    fi
+done
+if (( ${#stale[@]} )); then
+    log "colcon build --merge-install (${stale[*]})"
     mkdir -p log
     (
         export CMAKE_PREFIX_PATH="$VENV" AMENT_PREFIX_PATH="$VENV" PATH="$VENV/bin:$PATH"
         "$VENV/bin/colcon" --log-base log build --merge-install --symlink-install \
+            --packages-select "${stale[@]}" \
             --event-handlers console_cohesion- summary+ status- \
             --cmake-args -DPython3_EXECUTABLE="$VENV/bin/python" -DBUILD_TESTING=OFF \
             > log/colcon-build.txt 2>&1 || { tail -40 log/colcon-build.txt >&2; exit 1; }
     )
-    echo "$want" > "$STAMPS/colcon"
+    for pkg in "${stale[@]}"; do echo "${inputs[$pkg]}" > "$STAMPS/colcon-$pkg"; done
 fi
 log "workspace ready"

@@ -1,0 +1,3 @@
+folding_planner:
+  ros__parameters:
+    default_method: bvp

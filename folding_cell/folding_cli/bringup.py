@@ -1,0 +1,180 @@
+"""Bring-up of the cell: every node a separate process with its YAML parameters.
+
+This is what a launch file does on a full ROS install (``launch`` is not on
+PyPI). Each node runs in its own session, so a terminal's Ctrl-C reaches only
+the bring-up, which then stops the nodes in order: SIGINT (rclpy shuts down
+cleanly), SIGTERM after a grace period, SIGKILL as the last resort. Nothing is
+left running.
+"""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+
+NODE_CONFIG = {
+    'folding_planner': 'planner.yaml',
+    'material_estimator': 'estimator.yaml',
+    'folding_executor': 'executor.yaml',
+    'fake_hardware': 'fake_hardware.yaml',
+}
+
+
+def config_dir():
+    """The installed ``config/`` of folding_cell (a symlink to the sources)."""
+    from ament_index_python.packages import get_package_share_directory
+
+    return os.path.join(get_package_share_directory('folding_cell'), 'config')
+
+
+def node_executable(name):
+    from ament_index_python.packages import get_package_prefix
+
+    return os.path.join(get_package_prefix('folding_cell'), 'lib', 'folding_cell', name)
+
+
+def node_command(name, config=None, overrides=()):
+    """The command line that starts node ``name`` with its parameter file."""
+    path = os.path.join(config or config_dir(), NODE_CONFIG[name])
+    command = [node_executable(name), '--ros-args', '--params-file', path]
+    for key, value in overrides:
+        command += ['-p', f'{key}:={value}']
+    return command
+
+
+@dataclass
+class CellProcesses:
+    """The processes of a running cell."""
+
+    nodes: tuple = tuple(NODE_CONFIG)
+    config: str = None
+    overrides: dict = field(default_factory=dict)
+    processes: dict = field(default_factory=dict)
+    stdout: object = None
+
+    def start(self):
+        for name in self.nodes:
+            self.processes[name] = subprocess.Popen(
+                node_command(name, self.config, self.overrides.get(name, ())),
+                start_new_session=True, stdout=self.stdout, stderr=subprocess.STDOUT
+                if self.stdout is not None else None)
+        return self
+
+    def exited(self):
+        """Nodes that have stopped, with their exit codes."""
+        return {name: p.returncode for name, p in self.processes.items() if p.poll() is not None}
+
+    def stop(self, grace=10.0):
+        """Stop every node; return their exit codes."""
+        for sig, wait in ((signal.SIGINT, grace), (signal.SIGTERM, 3.0), (signal.SIGKILL, 3.0)):
+            running = [p for p in self.processes.values() if p.poll() is None]
+            if not running:
+                break
+            for process in running:
+                try:
+                    os.killpg(process.pid, sig)
+                except ProcessLookupError:
+                    pass
+            deadline = time.monotonic() + wait
+            for process in running:
+                try:
+                    process.wait(max(0.0, deadline - time.monotonic()))
+                except subprocess.TimeoutExpired:
+                    pass
+        return {name: p.returncode for name, p in self.processes.items()}
+
+    def __enter__(self):
+        return self.start()
+
+    def __exit__(self, *exc):
+        self.stop()
+
+
+def parse_overrides(items):
+    """``NODE.PARAM=VALUE`` strings -> {node: [(param, value)]}."""
+    overrides = {}
+    for item in items:
+        key, sep, value = item.partition('=')
+        node, dot, param = key.partition('.')
+        if not sep or not dot or node not in NODE_CONFIG or not param:
+            raise ValueError(f'--set expects NODE.PARAM=VALUE with NODE one of '
+                             f'{", ".join(NODE_CONFIG)} (got {item!r})')
+        overrides.setdefault(node, []).append((param, value))
+    return overrides
+
+
+def run_bringup(nodes, config=None, overrides=None, ready_timeout=30.0):
+    """Run the cell until SIGINT or SIGTERM; return the exit code."""
+    stop = []
+
+    def request_stop(signum, frame):
+        stop.append(signum)
+
+    signal.signal(signal.SIGINT, request_stop)
+    signal.signal(signal.SIGTERM, request_stop)
+    cell = CellProcesses(nodes=tuple(nodes), config=config, overrides=overrides or {}).start()
+    print(f'bringup: started {", ".join(f"{n} (pid {p.pid})" for n, p in cell.processes.items())}',
+          file=sys.stderr, flush=True)
+    announced = set()
+    ready = _ReadyProbe(nodes, ready_timeout)
+    try:
+        while not stop:
+            for name, code in cell.exited().items():
+                if name not in announced:
+                    announced.add(name)
+                    print(f'bringup: {name} exited with code {code}', file=sys.stderr, flush=True)
+            if len(announced) == len(cell.processes):
+                break
+            ready.step()
+            time.sleep(0.1)
+    finally:
+        ready.close()
+        codes = cell.stop()
+    print('bringup: stopped ' + ', '.join(f'{n} ({c})' for n, c in codes.items()),
+          file=sys.stderr, flush=True)
+    failed = [n for n, c in codes.items() if n in announced and c not in (0, None)]
+    return 1 if failed else 0
+
+
+class _ReadyProbe:
+    """Announces once the cell's whole public interface is visible over DDS."""
+
+    def __init__(self, nodes, timeout):
+        self.nodes = nodes
+        self.deadline = time.monotonic() + timeout
+        self.done = False
+        self.node = None
+        self.next_check = 0.0
+
+    def step(self):
+        if self.done or time.monotonic() < self.next_check:
+            return
+        self.next_check = time.monotonic() + 0.5
+        import rclpy
+        from rclpy.signals import SignalHandlerOptions
+
+        from folding_cli.cell_graph import missing_interfaces
+
+        if self.node is None:
+            rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+            self.node = rclpy.create_node('bringup_probe')
+        missing = missing_interfaces(self.node, self.nodes)
+        if not missing:
+            print('bringup: cell ready', file=sys.stderr, flush=True)
+            self.done = True
+            self.close()
+        elif time.monotonic() > self.deadline:
+            print('bringup: not ready after timeout, missing: ' + '; '.join(missing),
+                  file=sys.stderr, flush=True)
+            self.done = True
+            self.close()
+
+    def close(self):
+        if self.node is not None:
+            import rclpy
+
+            self.node.destroy_node()
+            rclpy.try_shutdown()
+            self.node = None

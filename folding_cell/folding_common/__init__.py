@@ -1,0 +1,1 @@
+"""What every node of the cell shares: parameter specs and the node runner."""

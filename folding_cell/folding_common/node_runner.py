@@ -1,0 +1,48 @@
+"""Run one node of the cell: parameters checked first, clean stop on signals.
+
+SIGINT and SIGTERM shut the rclpy context down (rclpy's own signal handlers);
+the executor then returns and the node is destroyed, so stopping a node prints
+no traceback and leaves no thread behind.
+"""
+
+import sys
+
+from folding_common.params import (
+    ParameterFileError, params_file_from_args, validate_overrides, validate_params_file)
+
+
+def run_node(node_factory, node_name, specs, argv=None, threads=None):
+    """Validate the parameter files, start ``node_factory()`` and spin it.
+
+    ``threads`` sizes the MultiThreadedExecutor (None: rclpy's default), so
+    callbacks in different callback groups run concurrently.
+    """
+    argv = list(sys.argv if argv is None else argv)
+    try:
+        for path in params_file_from_args(argv):
+            validate_params_file(path, node_name, specs)
+        validate_overrides(argv, node_name, specs)
+    except ParameterFileError as exc:
+        print(f'{node_name}: {exc}', file=sys.stderr)
+        return 2
+
+    import rclpy
+    from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+
+    rclpy.init(args=argv)
+    node = None
+    try:
+        node = node_factory()
+        executor = MultiThreadedExecutor(num_threads=threads)
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except ParameterFileError as exc:
+        print(f'{node_name}: {exc}', file=sys.stderr)
+        return 2
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
