@@ -20,11 +20,16 @@ find_python() {
         python_ok "$PYTHON" || { log "PYTHON=$PYTHON is not a CPython 3.10-3.13"; exit 1; }
         echo "$PYTHON"; return
     fi
-    local candidate
-    for candidate in python3.12 python3.11 python3.13 python3.10 python3; do
-        if command -v "$candidate" >/dev/null && python_ok "$candidate"; then
-            echo "$candidate"; return
-        fi
+    # pyenv shims exist for every installed version but run only the selected
+    # one, so each candidate is tried, and pyenv's own installs are looked at too.
+    local minor candidate
+    for minor in 3.12 3.11 3.13 3.10; do
+        for candidate in "python$minor" "${PYENV_ROOT:-$HOME/.pyenv}"/versions/"$minor"*/bin/"python$minor" \
+                         /usr/bin/"python$minor" /usr/local/bin/"python$minor"; do
+            if command -v "$candidate" >/dev/null 2>&1 && python_ok "$candidate"; then
+                echo "$candidate"; return
+            fi
+        done
     done
     log "no CPython 3.10-3.13 found; install one or set PYTHON=/path/to/python3.12"
     exit 1
@@ -47,7 +52,15 @@ want="$(stamp_of requirements.in requirements.lock)"
 if [[ "$(cat "$STAMPS/requirements" 2>/dev/null)" != "$want" ]]; then
     log "installing pinned requirements (first run: a few minutes)"
     "${PIP_ENV[@]}" "$VENV/bin/python" -m pip install --quiet --upgrade pip
-    "${PIP_ENV[@]}" "$VENV/bin/python" -m pip install --quiet -r requirements.in -c requirements.lock
+    # The lock was made on CPython 3.12; on another minor version its pins may
+    # not exist, so the top-level requirements are resolved afresh there.
+    if "$VENV/bin/python" -c 'import sys; sys.exit(sys.version_info[:2] != (3, 12))'; then
+        constraints=(-c requirements.lock)
+    else
+        log "warning: requirements.lock is for CPython 3.12; resolving requirements.in unpinned"
+        constraints=()
+    fi
+    "${PIP_ENV[@]}" "$VENV/bin/python" -m pip install --quiet -r requirements.in "${constraints[@]}"
     rm -f "$STAMPS"/cmake-paths "$STAMPS"/colcon-*
     echo "$want" > "$STAMPS/requirements"
 fi
