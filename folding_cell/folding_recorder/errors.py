@@ -1,0 +1,7 @@
+"""Errors of recording, replay and reports that the operator gets as one line."""
+
+from folding_planner.errors import FoldingCellError
+
+
+class BagError(FoldingCellError):
+    """A bag that cannot be used: missing, not an MCAP file, or lacking a topic."""
