@@ -1,0 +1,57 @@
+"""``folding-cell record``: record topics of the cell into a rosbag2-compatible MCAP file."""
+
+import os
+
+import yaml
+
+from folding_cli.bringup import config_dir
+from folding_recorder import node
+from folding_recorder.mcap_bag import read_bag
+from folding_recorder.recorder import default_bag_path
+
+
+def _config_path():
+    return os.path.join(config_dir(), 'recorder.yaml')
+
+
+def _ros_args(args, output):
+    argv = [node.NODE_NAME, '--ros-args', '--params-file', _config_path(),
+            '-p', f'output:={output}']
+    if args.topics:
+        argv += ['-p', f'topics:=[{",".join(args.topics)}]']
+    if args.duration is not None:
+        argv += ['-p', f'duration:={float(args.duration)!r}']
+    return argv
+
+
+def run(args):
+    output = args.output
+    if output is None:
+        with open(_config_path(), encoding='utf-8') as stream:
+            params = yaml.safe_load(stream)[node.NODE_NAME]['ros__parameters']
+        output = default_bag_path(params['output_dir'], 'recording')
+    status = node.main(_ros_args(args, output))
+    if status != 0:
+        return status
+    return read_bag(output).summary().as_dict()
+
+
+def _human(result):
+    lines = [f'{result["path"]}: {result["message_count"]} messages, '
+             f'{result["duration_s"]:.2f} s, {result["size_bytes"]} bytes']
+    for topic, info in result['topics'].items():
+        lines.append(f'  {topic:45s} {info["type"]:40s} {info["message_count"]:6d}')
+    return '\n'.join(lines)
+
+
+def register(subparsers, common):
+    parser = subparsers.add_parser(
+        'record', parents=[common],
+        help='record topics into a rosbag2-compatible MCAP file (stop with Ctrl-C or --duration)')
+    parser.add_argument('--topics', nargs='+', metavar='TOPIC',
+                        help='topics to record (default: config/recorder.yaml)')
+    parser.add_argument('--output', metavar='FILE', help='bag file to write (default: a '
+                        'time-stamped file in the output_dir of config/recorder.yaml)')
+    parser.add_argument('--duration', type=float, metavar='S',
+                        help='stop after S seconds (default: record until Ctrl-C)')
+    parser.set_defaults(func=run, human=_human)

@@ -1,0 +1,139 @@
+"""Recording topics into a bag from inside any node.
+
+:class:`FoldRecorder` borrows a host node: it subscribes (raw, so rclpy hands
+over the CDR bytes as they came off the wire) to each requested topic once the
+graph shows a publisher for it, with the type and the offered QoS the graph
+reports, and writes every message straight into the bag. Its callbacks run in
+its own callback group, so a host on a MultiThreadedExecutor can start and stop
+it from another callback (for example around one fold of an action).
+"""
+
+import datetime
+import functools
+import importlib
+import os
+import threading
+
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+
+from folding_recorder.errors import BagError
+from folding_recorder.mcap_bag import BagWriter
+from folding_recorder.message_definition import split_type_name
+from folding_recorder.qos_yaml import profiles_to_yaml, subscription_profile
+
+DEFAULT_TOPICS = (
+    '/joint_states',
+    '/dual_arm_controller/joint_trajectory',
+    '/fake_hardware/strip_marker',
+    '/fake_hardware/fold_outcome',
+    '/material_estimator/estimate_result',
+    '/folding_planner/plan_result',
+)
+
+
+def message_class(type_name):
+    """The Python class of ``pkg/msg/Type`` (rclpy needs it for the type support)."""
+    package, name = split_type_name(type_name)
+    try:
+        return getattr(importlib.import_module(f'{package}.msg'), name)
+    except (ImportError, AttributeError):
+        raise BagError(f'message type {type_name} is not installed') from None
+
+
+def _resolve(node, topic):
+    try:
+        return node.resolve_topic_name(topic)
+    except RuntimeError as exc:
+        reason = str(exc).removeprefix('failed to resolve name: ').split(', at ')[0]
+        raise BagError(f'invalid topic name {topic!r}: {reason}') from None
+
+
+def default_bag_path(directory, prefix='fold'):
+    """``DIR/PREFIX_YYYYmmddTHHMMSS_ffffff.mcap`` in UTC, the directory created."""
+    os.makedirs(directory, exist_ok=True)
+    stamp = datetime.datetime.now(datetime.timezone.utc).strftime('%Y%m%dT%H%M%S_%f')
+    return os.path.join(directory, f'{prefix}_{stamp}.mcap')
+
+
+class FoldRecorder:
+    """Records ``topics`` of the host node's graph into one bag per start/stop."""
+
+    def __init__(self, node, topics=DEFAULT_TOPICS, chunk_size=8192, queue_depth=100,
+                 discovery_period=0.25, callback_group=None):
+        self._node = node
+        self.topics = tuple(_resolve(node, t) for t in topics)
+        if not self.topics:
+            raise BagError('no topics to record')
+        self._chunk_size = chunk_size
+        self._queue_depth = queue_depth
+        self._discovery_period = discovery_period
+        self._group = callback_group or MutuallyExclusiveCallbackGroup()
+        self._lock = threading.Lock()
+        self._writer = None
+        self._subscriptions = {}
+        self._timer = None
+
+    @property
+    def recording(self):
+        return self._writer is not None
+
+    @property
+    def subscribed_topics(self):
+        return tuple(self._subscriptions)
+
+    def start(self, path, custom_data=None):
+        """Open ``path`` and record until :meth:`stop`; ``custom_data`` goes into the
+        rosbag2 metadata (``ros2 bag info`` does not show it, the report does)."""
+        with self._lock:
+            if self._writer is not None:
+                raise BagError(f'already recording to {self._writer.path}')
+            self._writer = BagWriter(path, self._chunk_size, custom_data)
+        self._discover()
+        with self._lock:
+            if self._writer is not None and len(self._subscriptions) < len(self.topics):
+                self._timer = self._node.create_timer(self._discovery_period, self._discover,
+                                                      callback_group=self._group)
+
+    def stop(self):
+        """Close the bag and drop the subscriptions; returns the bag's summary."""
+        with self._lock:
+            writer, self._writer = self._writer, None
+            summary = writer.close() if writer is not None else None
+            timer, self._timer = self._timer, None
+            subscriptions = list(self._subscriptions.values())
+            self._subscriptions.clear()
+        if timer is not None:
+            self._node.destroy_timer(timer)
+        for subscription in subscriptions:
+            self._node.destroy_subscription(subscription)
+        return summary
+
+    def _discover(self):
+        with self._lock:
+            if self._writer is None:
+                return
+            for topic in self.topics:
+                if topic not in self._subscriptions:
+                    publishers = self._node.get_publishers_info_by_topic(topic)
+                    if publishers:
+                        self._subscribe(topic, publishers)
+            if self._timer is not None and len(self._subscriptions) == len(self.topics):
+                self._timer.cancel()
+
+    def _subscribe(self, topic, publishers):
+        type_name = publishers[0].topic_type
+        offered = [p.qos_profile for p in publishers]
+        channel_id = self._writer.add_topic(topic, type_name, profiles_to_yaml(offered),
+                                            str(publishers[0].topic_type_hash or ''))
+        self._subscriptions[topic] = self._node.create_subscription(
+            message_class(type_name), topic, functools.partial(self._on_message, channel_id),
+            subscription_profile(offered, self._queue_depth), callback_group=self._group,
+            raw=True)
+
+    def _on_message(self, channel_id, data, info):
+        # The middleware's reception time does not include executor latency,
+        # which keeps replay timing close to what the publishers did.
+        received = info.get('received_timestamp') or self._node.get_clock().now().nanoseconds
+        with self._lock:
+            if self._writer is not None:
+                self._writer.write(channel_id, data, received, info.get('source_timestamp') or 0)
