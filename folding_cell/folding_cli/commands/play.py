@@ -1,0 +1,74 @@
+"""``folding-cell play``: replay a bag with its original timing."""
+
+import argparse
+import math
+import sys
+
+from folding_recorder.mcap_bag import read_bag
+
+
+def _positive(text):
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'not a number: {text!r}') from None
+    if not (math.isfinite(value) and value > 0.0):
+        raise argparse.ArgumentTypeError(f'must be a positive number (got {text})')
+    return value
+
+
+def run(args):
+    bag = read_bag(args.file)
+    bag.require_topics(args.topics or [])
+
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+    from tqdm import tqdm
+
+    from folding_recorder.player import BagPlayer
+
+    # Ctrl-C should stop the replay between two messages, not tear the
+    # context down under a publish.
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    node = rclpy.create_node('fold_player')
+    try:
+        player = BagPlayer(node, bag, args.topics, rate=args.rate, loop=args.loop)
+        if args.wait_for_subscribers is not None:
+            player.wait_for_subscribers(args.wait_for_subscribers)
+        with tqdm(total=len(player.messages), unit='msg', file=sys.stderr, disable=None,
+                  desc=f'{args.file} x{args.rate:g}') as bar:
+            def progress(index):
+                if index == 0:
+                    bar.reset()
+                bar.update(1)
+            try:
+                result = player.play(progress)
+            except KeyboardInterrupt:
+                player.stop()
+                result = None
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    if result is None:
+        return 130
+    return result.as_dict()
+
+
+def _human(result):
+    counts = ', '.join(f'{topic} {count}' for topic, count in result['per_topic'].items())
+    return (f'published {result["published"]} messages in {result["wall_time_s"]:.2f} s '
+            f'({result["passes"]} pass{"es" if result["passes"] != 1 else ""}): {counts}')
+
+
+def register(subparsers, common):
+    parser = subparsers.add_parser('play', parents=[common],
+                                   help='replay a bag with its original timing')
+    parser.add_argument('file', metavar='FILE', help='bag file (.mcap) or rosbag2 bag directory')
+    parser.add_argument('--rate', type=_positive, default=1.0,
+                        help='replay speed factor (default 1.0: as recorded)')
+    parser.add_argument('--topics', nargs='+', metavar='TOPIC',
+                        help='replay only these topics (default: all in the bag)')
+    parser.add_argument('--loop', action='store_true', help='replay again and again until Ctrl-C')
+    parser.add_argument('--wait-for-subscribers', type=float, metavar='S',
+                        help='before starting, wait up to S seconds for a subscriber on every topic')
+    parser.set_defaults(func=run, human=_human)

@@ -1,0 +1,103 @@
+"""Replaying a bag: the recorded messages, as recorded, on their original schedule.
+
+Messages are published as the CDR bytes in the bag (rclpy publishes ``bytes``
+without deserialising), each at ``(log time - first log time) / rate`` after the
+start, with the QoS its publishers offered when it was recorded. Publishing
+needs no spinning, so :meth:`BagPlayer.play` runs in the caller's thread.
+"""
+
+import math
+import threading
+import time
+from dataclasses import dataclass, field
+
+from folding_planner.errors import InvalidInputError
+from folding_recorder.qos_yaml import replay_profile
+from folding_recorder.recorder import message_class
+
+
+@dataclass
+class PlayResult:
+    published: int = 0
+    passes: int = 0
+    wall_time_s: float = 0.0
+    per_topic: dict = field(default_factory=dict)
+    interrupted: bool = False
+
+    def as_dict(self):
+        return {'published': self.published, 'passes': self.passes,
+                'wall_time_s': self.wall_time_s, 'per_topic': dict(self.per_topic),
+                'interrupted': self.interrupted}
+
+
+class BagPlayer:
+    """Publishes a bag's messages from ``node`` (a bag from ``read_bag``)."""
+
+    def __init__(self, node, bag, topics=None, rate=1.0, loop=False):
+        if not (isinstance(rate, (int, float)) and math.isfinite(rate) and rate > 0.0):
+            raise InvalidInputError(f'rate must be a positive number (got {rate!r})')
+        selected = list(topics) if topics else sorted(bag.topics)
+        bag.require_topics(selected)
+        self.rate = float(rate)
+        self.loop = loop
+        self.messages = [m for m in bag.messages if m.channel.topic in selected]
+        self.publishers = {
+            topic: node.create_publisher(message_class(bag.topics[topic].type), topic,
+                                         replay_profile(bag.topics[topic].offered_qos_profiles))
+            for topic in selected}
+        self._stop = threading.Event()
+
+    @property
+    def duration_s(self):
+        """Wall time of one pass at the chosen rate."""
+        if not self.messages:
+            return 0.0
+        return (self.messages[-1].log_time - self.messages[0].log_time) * 1e-9 / self.rate
+
+    def wait_for_subscribers(self, timeout_s):
+        """Wait until every topic has a subscriber (or the timeout); True if all do."""
+        deadline = time.monotonic() + timeout_s
+        while not self._stop.is_set():
+            if all(p.get_subscription_count() > 0 for p in self.publishers.values()):
+                return True
+            if time.monotonic() >= deadline:
+                return False
+            self._stop.wait(0.01)
+        return False
+
+    def stop(self):
+        """Make :meth:`play` return after the message it is publishing."""
+        self._stop.set()
+
+    def play(self, on_message=None):
+        """Publish every selected message; with ``loop``, again until :meth:`stop`.
+
+        ``on_message(index)`` is called after each publish (progress display).
+        """
+        result = PlayResult(per_topic={topic: 0 for topic in self.publishers})
+        started = time.monotonic()
+        while not self._stop.is_set() and self.messages:
+            self._play_once(result, on_message)
+            if not self._stop.is_set():
+                result.passes += 1
+            if not self.loop:
+                break
+        result.interrupted = self._stop.is_set()
+        result.wall_time_s = time.monotonic() - started
+        return result
+
+    def _play_once(self, result, on_message):
+        first = self.messages[0].log_time
+        start = time.monotonic_ns()
+        for index, message in enumerate(self.messages):
+            due = start + (message.log_time - first) / self.rate
+            delay = (due - time.monotonic_ns()) * 1e-9
+            if delay > 0.0 and self._stop.wait(delay):
+                return
+            if self._stop.is_set():
+                return
+            self.publishers[message.channel.topic].publish(message.data)
+            result.published += 1
+            result.per_topic[message.channel.topic] += 1
+            if on_message is not None:
+                on_message(index)
