@@ -1,0 +1,144 @@
+"""The report of one recorded fold, from the messages in its bag only.
+
+Every figure is derived from a recorded topic; a figure whose topic is not in
+the bag is reported as ``"not recorded"``, never estimated.
+
+- duration: first to last log time of the bag.
+- phases: the planned fold's phases (``phase`` per sample of the FoldTrajectory
+  on the plan topic); their times come from the commanded joint trajectory when
+  it has one point per planned sample.
+- path deviation: how far the measured ``/joint_states`` were from the
+  commanded joint trajectory, interpolated linearly in time (the trajectory
+  starts at its header stamp, or on receipt when the stamp is zero, as
+  ros2_control's joint_trajectory_controller does), over the trajectory's span.
+- displacement: the fold outcome the (fake) hardware measured.
+"""
+
+import datetime
+
+import numpy as np
+
+NOT_RECORDED = 'not recorded'
+
+PLAN_TOPIC = '/folding_planner/plan_result'
+TRAJECTORY_TOPIC = '/dual_arm_controller/joint_trajectory'
+JOINT_STATES_TOPIC = '/joint_states'
+OUTCOME_TOPIC = '/fake_hardware/fold_outcome'
+ESTIMATE_TOPIC = '/material_estimator/estimate_result'
+
+
+def _stamp_ns(stamp):
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+def _iso(ns):
+    return datetime.datetime.fromtimestamp(ns * 1e-9, datetime.timezone.utc).isoformat()
+
+
+def _last(bag, topic):
+    messages = bag.decoded(topic)
+    return messages[-1] if messages else (None, None)
+
+
+def joint_series(bag):
+    """Measured joint positions: ``(times_ns, names, positions[n, joints])`` or None."""
+    samples = bag.decoded(JOINT_STATES_TOPIC)
+    if not samples:
+        return None
+    names = list(samples[0][1].name)
+    rows, times = [], []
+    for log_time, msg in samples:
+        if list(msg.name) != names or len(msg.position) != len(names):
+            continue
+        stamp = _stamp_ns(msg.header.stamp)
+        times.append(stamp or log_time)
+        rows.append(list(msg.position))
+    return np.array(times, dtype=np.int64), names, np.array(rows, dtype=float)
+
+
+def commanded_trajectory(bag):
+    """The last commanded trajectory: ``(point_times_ns, names, positions)`` or None."""
+    log_time, msg = _last(bag, TRAJECTORY_TOPIC)
+    if msg is None or not msg.points:
+        return None
+    start = _stamp_ns(msg.header.stamp) or log_time
+    times = np.array([start + _stamp_ns(p.time_from_start) for p in msg.points], dtype=np.int64)
+    positions = np.array([list(p.positions) for p in msg.points], dtype=float)
+    return times, list(msg.joint_names), positions
+
+
+def path_deviation(measured, commanded):
+    """Deviation of the measured joints from the commanded path, or NOT_RECORDED."""
+    if measured is None or commanded is None:
+        return NOT_RECORDED
+    m_times, m_names, m_pos = measured
+    c_times, c_names, c_pos = commanded
+    joints = [n for n in c_names if n in m_names]
+    inside = (m_times >= c_times[0]) & (m_times <= c_times[-1])
+    if not joints or not inside.any():
+        return NOT_RECORDED
+    errors = np.column_stack([
+        m_pos[inside, m_names.index(name)]
+        - np.interp(m_times[inside], c_times, c_pos[:, c_names.index(name)])
+        for name in joints])
+    worst = np.abs(errors).max(axis=0)
+    return {'joints': len(joints), 'samples': int(inside.sum()),
+            'max_rad': float(worst.max()), 'rms_rad': float(np.sqrt(np.mean(errors ** 2))),
+            'worst_joint': joints[int(worst.argmax())]}
+
+
+def phases(plan, commanded):
+    """The planned phases in order, with times when the trajectory maps onto the plan."""
+    if plan is None:
+        return NOT_RECORDED
+    timed = commanded is not None and len(commanded[0]) == len(plan.phase)
+    result = []
+    for index, name in enumerate(plan.phase):
+        if result and result[-1]['name'] == name:
+            result[-1]['samples'] += 1
+            result[-1]['last'] = index
+            continue
+        result.append({'name': name, 'samples': 1, 'first': index, 'last': index})
+    for phase in result:
+        first, last = phase.pop('first'), phase.pop('last')
+        if timed:
+            start = commanded[0][0]
+            phase['start_s'] = (commanded[0][first] - start) * 1e-9
+            phase['end_s'] = (commanded[0][last] - start) * 1e-9
+        else:
+            phase['start_s'] = phase['end_s'] = NOT_RECORDED
+    return result
+
+
+def fold_report(bag):
+    """The report of ``bag`` (from ``read_bag``) as a JSON-ready dict."""
+    measured = joint_series(bag)
+    commanded = commanded_trajectory(bag)
+    _, plan = _last(bag, PLAN_TOPIC)
+    _, outcome = _last(bag, OUTCOME_TOPIC)
+    _, estimate = _last(bag, ESTIMATE_TOPIC)
+    summary = bag.summary()
+    return {
+        'file': bag.path,
+        'size_bytes': bag.size_bytes,
+        'complete': not bag.truncated,
+        'start_time': _iso(bag.start_ns) if bag.messages else NOT_RECORDED,
+        'duration_s': bag.duration_s,
+        'message_count': summary.message_count,
+        'topics': {name: {'type': t.type, 'message_count': t.message_count}
+                   for name, t in summary.topics.items()},
+        'custom_data': (bag.metadata or {}).get('custom_data') or {},
+        'plan': NOT_RECORDED if plan is None else {
+            'eta_t': plan.eta_t, 'length_m': plan.length, 'method': plan.method,
+            'samples': len(plan.x)},
+        'phases': phases(plan, commanded),
+        'trajectory': NOT_RECORDED if commanded is None else {
+            'points': len(commanded[0]), 'joints': len(commanded[1]),
+            'duration_s': (commanded[0][-1] - commanded[0][0]) * 1e-9},
+        'path_deviation': path_deviation(measured, commanded),
+        'displacement': NOT_RECORDED if outcome is None else {
+            'valid': outcome.valid, 'displacement_m': outcome.displacement,
+            'eta_m': outcome.eta_m, 'message': outcome.message},
+        'estimate': NOT_RECORDED if estimate is None else {
+            'eta_m': estimate.eta_m, 'category': estimate.category, 'eta_t': estimate.eta_t},
+    }
