@@ -9,6 +9,9 @@ export AMENT_PREFIX_PATH="$_FC_ROOT/.venv${AMENT_PREFIX_PATH:+:$AMENT_PREFIX_PAT
 # shellcheck disable=SC1091
 source "$_FC_ROOT/install/setup.bash"
 export PATH="$_FC_ROOT/.venv/bin:$PATH"
+# colcon's develop install of folding_cell copies the modules into build/; the
+# source tree goes first so that an edit takes effect without a rebuild.
+export PYTHONPATH="$_FC_ROOT/folding_cell${PYTHONPATH:+:$PYTHONPATH}"
 export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
 export PYTHONUNBUFFERED=1

@@ -80,14 +80,16 @@ if [[ ! -f "$STAMPS/cmake-paths" ]]; then
     touch "$STAMPS/cmake-paths"
 fi
 
-# 4. colcon build. Python sources and config files are symlinked, so only a
-#    changed package (its interfaces, metadata or list of config files) is
-#    rebuilt; the interfaces take about a minute, folding_cell seconds.
+# 4. colcon build. Python sources and config files are symlinked one by one, so
+#    only a changed package (its interfaces, its metadata, or its list of
+#    modules and config files) is rebuilt; the interfaces take about a minute,
+#    folding_cell seconds.
 tree_hash() { find "$@" -type f -print0 | sort -z | xargs -0 cat | sha256sum | cut -d' ' -f1; }
 declare -A inputs=(
     [folding_interfaces]="$(tree_hash folding_interfaces)"
     [folding_cell]="$( (tree_hash folding_cell/setup.py folding_cell/setup.cfg folding_cell/package.xml \
-        folding_cell/resource; ls folding_cell/config) | sha256sum | cut -d' ' -f1)"
+        folding_cell/resource; cd folding_cell && find . -path ./test -prune -o \
+        \( -name '*.py' -o -name '*.yaml' \) -print | sort) | sha256sum | cut -d' ' -f1)"
 )
 stale=()
 for pkg in folding_interfaces folding_cell; do

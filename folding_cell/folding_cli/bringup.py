@@ -14,19 +14,14 @@ import sys
 import time
 from dataclasses import dataclass, field
 
+from folding_common.paths import config_dir
+
 NODE_CONFIG = {
     'folding_planner': 'planner.yaml',
     'material_estimator': 'estimator.yaml',
     'folding_executor': 'executor.yaml',
     'fake_hardware': 'fake_hardware.yaml',
 }
-
-
-def config_dir():
-    """The installed ``config/`` of folding_cell (a symlink to the sources)."""
-    from ament_index_python.packages import get_package_share_directory
-
-    return os.path.join(get_package_share_directory('folding_cell'), 'config')
 
 
 def node_executable(name):

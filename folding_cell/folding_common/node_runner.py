@@ -7,6 +7,7 @@ no traceback and leaves no thread behind.
 
 import sys
 
+from folding_planner.errors import FoldingCellError
 from folding_common.params import (
     ParameterFileError, params_file_from_args, validate_overrides, validate_params_file)
 
@@ -38,7 +39,7 @@ def run_node(node_factory, node_name, specs, argv=None, threads=None):
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except ParameterFileError as exc:
+    except (ParameterFileError, FoldingCellError) as exc:
         print(f'{node_name}: {exc}', file=sys.stderr)
         return 2
     finally:

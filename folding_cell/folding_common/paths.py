@@ -1,0 +1,31 @@
+"""Where the cell's files are: the installed config/ and the on-disk caches."""
+
+import os
+
+_SOURCE_CONFIG = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), 'config')
+
+
+def config_dir():
+    """folding_cell's ``config/``: the installed share directory when the
+    workspace is sourced, else the source tree (ROS-free use of the core)."""
+    try:
+        from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+    except ImportError:
+        return _SOURCE_CONFIG
+    try:
+        return os.path.join(get_package_share_directory('folding_cell'), 'config')
+    except PackageNotFoundError:
+        return _SOURCE_CONFIG
+
+
+def config_path(name):
+    return os.path.join(config_dir(), name)
+
+
+def cache_dir(*parts):
+    """``$FOLDING_CELL_CACHE`` or ``~/.cache/folding_cell``, created on demand."""
+    root = os.environ.get('FOLDING_CELL_CACHE') or os.path.join(
+        os.path.expanduser('~'), '.cache', 'folding_cell')
+    path = os.path.join(root, *parts)
+    os.makedirs(path, exist_ok=True)
+    return path
