@@ -1,0 +1,119 @@
+"""The strip model of the paper (Sect. 3, eqs. 2-7) as a first-order system.
+
+Arc length ``s`` runs over ``[0, l]``; ``s = 0`` is the free edge that stays on
+the table (at the fixed edge, ``x = l``), ``s = l`` the grasped edge. The state
+is ``Y = (x, y, theta, k, Hx, Hy)``, ``H`` the force normalised by
+``rho_A b g`` and ``k`` the curvature. Eqs. (2)-(5) become::
+
+    x' = cos th      y' = sin th      th' = k
+    k' = eta * (Hx sin th - Hy cos th)
+    Hx' = 0          Hy' = 1 - f(y),   f(y) = 1e-6 / y^2      (eq. 7)
+
+and the scaled tension (eq. 6) is ``T = Hx cos th + Hy sin th``.
+
+Frame: the model's frame is the fold plane of ``FoldTrajectory.msg``: x along
+the strip, y up from the table, the grasped edge starts at x = 0 (s = l of the
+flat strip ``x = l - s``), the fixed edge is at x = l, theta = pi while flat.
+
+"Resting on the table" (the paper's ``y = 0``) is represented by the float
+height ``Y_REST = 1 mm`` where the contact force (7) carries the weight,
+``f(Y_REST) = 1``; the contact force is singular at y = 0.
+"""
+
+import math
+
+import numpy as np
+
+from folding_planner.errors import InvalidInputError
+
+MODEL_VERSION = 'strip-elastica-contact-1.0'
+
+CONTACT_COEFFICIENT = 1e-6
+Y_REST = math.sqrt(CONTACT_COEFFICIENT)
+
+ETA_MIN = 1e3
+ETA_MAX = 1e6
+LENGTH_MIN = 0.1
+LENGTH_MAX = 2.0
+
+X, Y, THETA, K, HX, HY = range(6)
+STATE_NAMES = ('x', 'y', 'theta', 'k', 'Hx', 'Hy')
+
+
+def validate_eta(eta, name='eta'):
+    """Return ``eta`` as float, or raise InvalidInputError naming the valid range."""
+    try:
+        value = float(eta)
+    except (TypeError, ValueError):
+        raise InvalidInputError(f'{name} must be a number in [{ETA_MIN:g}, {ETA_MAX:g}] 1/m^3, '
+                                f'got {eta!r}') from None
+    if not math.isfinite(value) or not ETA_MIN <= value <= ETA_MAX:
+        raise InvalidInputError(f'{name} = {value:g} 1/m^3 is outside the valid range '
+                                f'[{ETA_MIN:g}, {ETA_MAX:g}] 1/m^3')
+    return value
+
+
+def validate_length(length):
+    """Return ``length`` as float, or raise InvalidInputError naming the valid range."""
+    try:
+        value = float(length)
+    except (TypeError, ValueError):
+        raise InvalidInputError(f'length must be a number in [{LENGTH_MIN:g}, {LENGTH_MAX:g}] m, '
+                                f'got {length!r}') from None
+    if not math.isfinite(value) or not LENGTH_MIN <= value <= LENGTH_MAX:
+        raise InvalidInputError(f'length = {value:g} m is outside the valid range '
+                                f'[{LENGTH_MIN:g}, {LENGTH_MAX:g}] m')
+    return value
+
+
+def contact_force(y):
+    """Eq. (7): normalised support of the table, ``f(y) = 1e-6 / y^2``."""
+    return CONTACT_COEFFICIENT / (y * y)
+
+
+def contact_length_scale(eta):
+    """Length over which the shape varies near lift-off, ``(2000 eta)^(-1/4)``.
+
+    Linearising ``Hy' = 1 - f(y)`` about ``Y_REST`` gives a foundation of
+    stiffness ``-f'(Y_REST) = 2 / Y_REST = 2000`` per metre under a beam of
+    compliance ``eta``: the beam-on-elastic-foundation length.
+    """
+    return (2.0 / Y_REST * eta) ** -0.25
+
+
+def rhs(Y_, eta):
+    """Right-hand side ``Y' = F(Y)`` of eqs. (2)-(5), (7); ``Y_`` has shape (6, n)."""
+    th = Y_[THETA]
+    c, s = np.cos(th), np.sin(th)
+    F = np.empty_like(Y_)
+    F[X] = c
+    F[Y] = s
+    F[THETA] = Y_[K]
+    F[K] = eta * (Y_[HX] * s - Y_[HY] * c)
+    F[HX] = 0.0
+    F[HY] = 1.0 - contact_force(Y_[Y])
+    return F
+
+
+JACOBIAN_PATTERN = ((X, THETA), (Y, THETA), (THETA, K), (K, THETA), (K, HX), (K, HY), (HY, Y))
+
+
+def jacobian_entries(Y_, eta):
+    """Non-zero entries of ``dF/dY`` in the order of ``JACOBIAN_PATTERN``, shape (7, n)."""
+    th = Y_[THETA]
+    c, s = np.cos(th), np.sin(th)
+    hx, hy = Y_[HX], Y_[HY]
+    return np.array([
+        -s,
+        c,
+        np.ones_like(th),
+        eta * (hx * c + hy * s),
+        eta * s,
+        -eta * c,
+        2.0 * CONTACT_COEFFICIENT / Y_[Y] ** 3,
+    ])
+
+
+def tension(Y_):
+    """Scaled tension (eq. 6) along the strip: ``T = Hx cos th + Hy sin th``."""
+    return Y_[HX] * np.cos(Y_[THETA]) + Y_[HY] * np.sin(Y_[THETA])

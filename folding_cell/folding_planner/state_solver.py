@@ -1,0 +1,268 @@
+"""State solver: one equilibrium of the strip under six point conditions.
+
+The boundary value problem ``Y' = F(Y)`` on a mesh ``s_0 < ... < s_{n-1}`` is
+discretised by the trapezoidal rule (second order, A-stable, which matters for
+the stiff contact layer)::
+
+    R_i = Y_{i+1} - Y_i - (h_i / 2) (F(Y_i) + F(Y_{i+1})) = 0,   i = 0 .. n-2
+
+and closed by six *point conditions* ``Y[c](s_j) = v`` (component ``c`` at node
+``j``). The paper's boundary conditions (8), (9) are point conditions at
+``j = 0`` (``-``) and ``j = n-1`` (``+``); the backward folding phase also pins
+one interior node (see ``trajectories``). The ``6 n`` equations are solved by a
+damped Newton method whose Jacobian is assembled analytically
+(``model.jacobian_entries``) as a banded matrix (equations ordered along the
+strip) and factorised by LAPACK's banded LU.
+
+A solve that does not converge raises ``SolverError`` naming the state and the
+residual reached: the caller never gets a wrong answer silently.
+"""
+
+from dataclasses import dataclass, field
+from functools import lru_cache
+
+import numpy as np
+from scipy.linalg import LinAlgError, solve_banded
+
+from folding_planner import model
+from folding_planner.errors import SolverError
+
+NEWTON_TOL = 1e-8
+NEWTON_MAX_ITER = 30
+# The contact force (7) is singular at y = 0: a Newton step may shrink the
+# height of a node by at most this factor, so no iterate ever crosses the table.
+MAX_HEIGHT_SHRINK = 0.3
+
+
+@dataclass
+class PointCondition:
+    """``Y[component](s[node]) = value``; node 0 is ``s = 0``, node -1 is ``s = l``."""
+    node: int
+    component: int
+    value: float
+
+
+def at_start(component, value):
+    """Condition at ``s = 0`` (the paper's superscript ``-``)."""
+    return PointCondition(0, component, float(value))
+
+
+def at_end(component, value):
+    """Condition at ``s = l`` (the paper's superscript ``+``)."""
+    return PointCondition(-1, component, float(value))
+
+
+@dataclass
+class StripState:
+    """An equilibrium of the strip: the state along the mesh and how well it solves."""
+    s: np.ndarray
+    Y: np.ndarray = field(repr=False)
+    eta: float
+    length: float
+    residual: float
+    iterations: int = 0
+
+    @property
+    def nodes(self):
+        return self.s.size
+
+    @property
+    def x(self):
+        return self.Y[model.X]
+
+    @property
+    def y(self):
+        return self.Y[model.Y]
+
+    @property
+    def theta(self):
+        return self.Y[model.THETA]
+
+    @property
+    def k(self):
+        return self.Y[model.K]
+
+    @property
+    def Hx(self):
+        return self.Y[model.HX]
+
+    @property
+    def Hy(self):
+        return self.Y[model.HY]
+
+    @property
+    def T(self):
+        return model.tension(self.Y)
+
+    def __call__(self, s):
+        """State at arc lengths ``s`` (piecewise linear, as the trapezoidal rule), shape (6, n)."""
+        s = np.atleast_1d(np.asarray(s, dtype=float))
+        return np.array([np.interp(s, self.s, row) for row in self.Y])
+
+    def on_mesh(self, mesh):
+        """This state interpolated onto another mesh of the same strip (a warm start)."""
+        return self(mesh)
+
+
+def uniform_mesh(length, eta, min_nodes=301, nodes_per_contact_length=6.0, max_nodes=6001):
+    """Uniform mesh resolving the lift-off layer ``(2000 eta)^(-1/4)`` everywhere.
+
+    The lift-off point travels along the whole strip during a fold, so the
+    resolution it needs is used everywhere rather than adapted per state.
+    """
+    h = model.contact_length_scale(eta) / nodes_per_contact_length
+    n = int(np.clip(np.ceil(length / h) + 1, min_nodes, max_nodes))
+    return np.linspace(0.0, length, n)
+
+
+@lru_cache(maxsize=16)
+def _sparsity(n):
+    """Row and column indices of the collocation Jacobian for ``n`` nodes.
+
+    Unknowns are node-major, ``z[6 j + c] = Y[c](s_j)``. Per interval: the
+    identity blocks (12 entries) then ``dF/dY`` at both nodes (2 x 7 entries).
+    """
+    m = n - 1
+    base = 6 * np.arange(m)
+    comp = np.arange(6)
+    rows_id = np.concatenate([(base[:, None] + comp).ravel()] * 2)
+    cols_id = np.concatenate([(base[:, None] + comp).ravel(), (base[:, None] + 6 + comp).ravel()])
+    pa = np.array([a for a, _ in model.JACOBIAN_PATTERN])
+    pb = np.array([b for _, b in model.JACOBIAN_PATTERN])
+    rows_j = np.concatenate([(base[:, None] + pa).ravel()] * 2)
+    cols_j = np.concatenate([(base[:, None] + pb).ravel(), (base[:, None] + 6 + pb).ravel()])
+    return np.concatenate([rows_id, rows_j]), np.concatenate([cols_id, cols_j])
+
+
+@lru_cache(maxsize=64)
+def _banded_order(n, condition_nodes):
+    """Equation order that makes the Jacobian banded, and its bandwidths.
+
+    The collocation rows of interval i sit between nodes i and i+1, a condition
+    at node j just before interval j: every row then touches at most two
+    neighbouring nodes' columns, so the matrix is banded (bandwidth ~ 12) and
+    LAPACK's banded LU solves it in O(n).
+    """
+    m = n - 1
+    keys = np.concatenate([np.repeat(np.arange(m) + 0.5, 6), np.array(condition_nodes, dtype=float)])
+    order = np.argsort(keys, kind='stable')
+    position = np.empty_like(order)
+    position[order] = np.arange(order.size)
+    rows, cols = _sparsity(n)
+    cond_rows = 6 * m + np.arange(len(condition_nodes))
+    all_rows = position[np.concatenate([rows, cond_rows])]
+    cond_cols = 6 * np.array(condition_nodes, dtype=int)
+    lower = int(np.max(all_rows[:rows.size] - cols))
+    upper = int(np.max(cols - all_rows[:rows.size]))
+    lower = max(lower, int(np.max(all_rows[rows.size:] - cond_cols)))
+    upper = max(upper, int(np.max(cond_cols + 5 - all_rows[rows.size:])))
+    return position, all_rows, lower, upper
+
+
+def collocation_residual(Y_, h, eta, conditions):
+    """Trapezoidal residuals ``R_i`` followed by the six point conditions."""
+    F = model.rhs(Y_, eta)
+    R = (Y_[:, 1:] - Y_[:, :-1]) - 0.5 * h * (F[:, 1:] + F[:, :-1])
+    bc = np.array([Y_[c.component, c.node] - c.value for c in conditions])
+    return np.concatenate([R.T.ravel(), bc])
+
+
+def _condition_nodes(conditions, n):
+    return tuple(int(c.node % n) for c in conditions)
+
+
+def newton_step(Y_, h, eta, conditions, R):
+    """Solve ``J dz = -R`` with the analytic, banded collocation Jacobian."""
+    n = Y_.shape[1]
+    m = n - 1
+    nodes = _condition_nodes(conditions, n)
+    position, all_rows, lower, upper = _banded_order(n, nodes)
+    rows, cols = _sparsity(n)
+    J = model.jacobian_entries(Y_, eta)
+    half_h = 0.5 * h
+    data = np.concatenate([-np.ones(6 * m), np.ones(6 * m),
+                           (-half_h * J[:, :-1]).T.ravel(), (-half_h * J[:, 1:]).T.ravel(),
+                           np.ones(len(conditions))])
+    cond_cols = np.array([6 * j + c.component for j, c in zip(nodes, conditions)])
+    all_cols = np.concatenate([cols, cond_cols])
+    N = 6 * n
+    ab = np.zeros((lower + upper + 1, N))
+    ab[upper + all_rows - all_cols, all_cols] = data
+    rhs_ = np.empty(N)
+    rhs_[position] = -R
+    dz = solve_banded((lower, upper), ab, rhs_, overwrite_ab=True, overwrite_b=True,
+                      check_finite=False)
+    return dz.reshape(-1, 6).T
+
+
+def _height_safe_step(Y_, dY):
+    """Largest step fraction that keeps every node above the table (eq. 7 is singular at 0)."""
+    dy = dY[model.Y]
+    falling = dy < 0
+    if not np.any(falling):
+        return 1.0
+    limit = np.min((1.0 - MAX_HEIGHT_SHRINK) * Y_[model.Y][falling] / -dy[falling])
+    return min(1.0, float(limit))
+
+
+def solve_state(s, guess, eta, conditions, name='state', length=None,
+                tol=NEWTON_TOL, max_iter=NEWTON_MAX_ITER):
+    """Newton's method on the collocation equations from ``guess`` (shape (6, n)).
+
+    Returns a ``StripState``; raises ``SolverError`` (with ``state=name`` and the
+    residual reached) when Newton does not converge or the Jacobian is singular,
+    which at a limit point of a continuation is the signal that the branch ends.
+    """
+    if len(conditions) != 6:
+        raise ValueError(f'a state needs six point conditions, got {len(conditions)}')
+    s = np.asarray(s, dtype=float)
+    h = np.diff(s)
+    Y_ = np.array(guess, dtype=float, copy=True)
+    if np.any(Y_[model.Y] <= 0):
+        Y_[model.Y] = np.maximum(Y_[model.Y], 0.5 * model.Y_REST)
+    R = collocation_residual(Y_, h, eta, conditions)
+    norm = np.linalg.norm(R)
+    for iteration in range(1, max_iter + 1):
+        try:
+            dY = newton_step(Y_, h, eta, conditions, R)
+        except LinAlgError as exc:
+            raise SolverError(f'{name}: singular Jacobian at eta = {eta:g} ({exc}); '
+                              f'residual {np.max(np.abs(R)):.2e}',
+                              state=name, residual=float(np.max(np.abs(R)))) from None
+        if not np.all(np.isfinite(dY)):
+            raise SolverError(f'{name}: singular Jacobian at eta = {eta:g}; '
+                              f'residual {np.max(np.abs(R)):.2e}',
+                              state=name, residual=float(np.max(np.abs(R))))
+        step = np.max(np.abs(dY) / (1.0 + np.abs(Y_)))
+        if step < tol:
+            Y_ = Y_ + dY
+            R = collocation_residual(Y_, h, eta, conditions)
+            return StripState(s=s, Y=Y_, eta=float(eta),
+                              length=float(s[-1] - s[0] if length is None else length),
+                              residual=float(np.max(np.abs(R))), iterations=iteration)
+        alpha = _height_safe_step(Y_, dY)
+        while True:
+            trial = Y_ + alpha * dY
+            R_trial = collocation_residual(trial, h, eta, conditions)
+            norm_trial = np.linalg.norm(R_trial)
+            if norm_trial < norm * (1.0 - 1e-4 * alpha) or alpha < 1e-3:
+                break
+            alpha *= 0.5
+        Y_, R, norm = trial, R_trial, norm_trial
+    raise SolverError(f'{name}: Newton did not converge in {max_iter} iterations at '
+                      f'eta = {eta:g} (residual {np.max(np.abs(R)):.2e}, last step {step:.1e})',
+                      state=name, residual=float(np.max(np.abs(R))))
+
+
+def flat_state(length, eta, mesh=None):
+    """The strip lying flat on the table, ``x = l - s``, floating at ``Y_REST``.
+
+    It solves the model exactly: ``f(Y_REST) = 1`` so ``Hy' = 0``, and with
+    ``H = 0`` and ``k = 0`` nothing bends it.
+    """
+    s = uniform_mesh(length, eta) if mesh is None else np.asarray(mesh, dtype=float)
+    Y_ = np.zeros((6, s.size))
+    Y_[model.X] = length - s
+    Y_[model.Y] = model.Y_REST
+    Y_[model.THETA] = np.pi
+    return StripState(s=s, Y=Y_, eta=float(eta), length=float(length), residual=0.0)
