@@ -15,8 +15,9 @@ from folding_common.params import (
 def run_node(node_factory, node_name, specs, argv=None, threads=None):
     """Validate the parameter files, start ``node_factory()`` and spin it.
 
-    ``threads`` sizes the MultiThreadedExecutor (None: rclpy's default), so
-    callbacks in different callback groups run concurrently.
+    ``threads`` sizes the MultiThreadedExecutor (None: rclpy's default; a node
+    may set ``executor_threads`` from its parameters), so callbacks in
+    different callback groups, or of a reentrant group, run concurrently.
     """
     argv = list(sys.argv if argv is None else argv)
     try:
@@ -34,7 +35,8 @@ def run_node(node_factory, node_name, specs, argv=None, threads=None):
     node = None
     try:
         node = node_factory()
-        executor = MultiThreadedExecutor(num_threads=threads)
+        executor = MultiThreadedExecutor(
+            num_threads=getattr(node, 'executor_threads', None) or threads)
         executor.add_node(node)
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):

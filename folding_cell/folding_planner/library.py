@@ -1,0 +1,74 @@
+"""The trajectory library: planned trajectories cached on disk (issue 5).
+
+Planning a material-aware trajectory takes a BVP continuation; a cell folds
+the same few categories all day. Each trajectory is stored once, keyed by
+everything that determines it: eta_t, strip length, method and the strip
+model's version (a new model version never answers from an old file). Files
+are written to a temporary name and renamed, so a reader never sees half a
+file, and concurrent planners can share one library.
+"""
+
+import json
+import os
+from dataclasses import dataclass
+
+import numpy as np
+
+ARRAY_FIELDS = ('x', 'y', 'theta')
+
+
+def library_key(eta_t, length, method, model_version):
+    """File stem for one trajectory; eta_t to 6 significant digits, length to 0.1 mm."""
+    return f'{method}_eta{float(eta_t):.5e}_L{float(length):.4f}_{model_version}'
+
+
+@dataclass
+class TrajectoryLibrary:
+    root: str
+
+    @classmethod
+    def default(cls):
+        from folding_common.paths import cache_dir
+
+        return cls(cache_dir('trajectories'))
+
+    def _path(self, eta_t, length, method):
+        from folding_planner.model import MODEL_VERSION
+
+        return os.path.join(self.root, library_key(eta_t, length, method, MODEL_VERSION) + '.npz')
+
+    def load(self, eta_t, length, method):
+        """The stored trajectory, or None when it is not in the library."""
+        from folding_planner.trajectories import FoldTrajectory
+
+        path = self._path(eta_t, length, method)
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                meta = json.loads(str(data['meta']))
+                arrays = {name: np.array(data[name]) for name in ARRAY_FIELDS}
+                phase = [str(p) for p in data['phase']]
+        except (OSError, KeyError, ValueError):
+            return None
+        return FoldTrajectory(eta_t=meta['eta_t'], length=meta['length'], method=meta['method'],
+                              model_version=meta['model_version'], phase=phase, **arrays)
+
+    def store(self, trajectory):
+        path = self._path(trajectory.eta_t, trajectory.length, trajectory.method)
+        meta = {name: getattr(trajectory, name)
+                for name in ('eta_t', 'length', 'method', 'model_version')}
+        tmp = f'{path}.{os.getpid()}.tmp.npz'
+        np.savez(tmp, meta=json.dumps(meta), phase=np.array(trajectory.phase, dtype=str),
+                 **{name: np.asarray(getattr(trajectory, name)) for name in ARRAY_FIELDS})
+        os.replace(tmp, path)
+        return path
+
+    def plan(self, eta_t, length, method='bvp'):
+        """(trajectory, from_cache): the stored one, or a new one planned and stored."""
+        from folding_planner.trajectories import plan_trajectory
+
+        found = self.load(eta_t, length, method)
+        if found is not None:
+            return found, True
+        trajectory = plan_trajectory(eta_t, length, method)
+        self.store(trajectory)
+        return trajectory, False
