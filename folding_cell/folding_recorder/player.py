@@ -11,6 +11,8 @@ import threading
 import time
 from dataclasses import dataclass, field
 
+from rclpy.duration import Duration
+
 from folding_planner.errors import InvalidInputError
 from folding_recorder.qos_yaml import replay_profile
 from folding_recorder.recorder import message_class
@@ -64,6 +66,15 @@ class BagPlayer:
                 return False
             self._stop.wait(0.01)
         return False
+
+    def wait_for_acks(self, timeout_s):
+        """Wait until reliable subscribers have every published message (True if so).
+
+        A process that exits right after the last publish would otherwise drop
+        what the middleware has not delivered yet.
+        """
+        timeout = Duration(nanoseconds=int(timeout_s * 1e9))
+        return all(p.wait_for_all_acked(timeout) for p in self.publishers.values())
 
     def stop(self):
         """Make :meth:`play` return after the message it is publishing."""

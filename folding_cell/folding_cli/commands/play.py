@@ -6,6 +6,8 @@ import sys
 
 from folding_recorder.mcap_bag import read_bag
 
+ACK_TIMEOUT_S = 5.0
+
 
 def _positive(text):
     try:
@@ -43,6 +45,7 @@ def run(args):
                 bar.update(1)
             try:
                 result = player.play(progress)
+                player.wait_for_acks(ACK_TIMEOUT_S)
             except KeyboardInterrupt:
                 player.stop()
                 result = None
