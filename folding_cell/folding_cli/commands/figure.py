@@ -1,0 +1,68 @@
+"""``folding-cell figure NAME``: write one of the paper's figures as a PNG.
+
+``FIGURES`` maps a name to ``function(output_path) -> path``; other packages
+add their figures to it.
+"""
+
+from pathlib import Path
+
+
+def _folded_states(output):
+    from folding_planner.figures import folded_states_figure
+    return folded_states_figure(output)
+
+
+def _hm_eta(output):
+    from folding_planner.figures import hm_eta_figure
+    return hm_eta_figure(output)
+
+
+def _phases(output):
+    from folding_planner.figures import phases_figure
+    return phases_figure(output)
+
+
+def _trajectories(output):
+    from folding_planner.figures import trajectories_figure
+    return trajectories_figure(output)
+
+
+def _displacement_map(output):
+    from folding_planner.figures import displacement_map_figure
+    return displacement_map_figure(output)
+
+
+FIGURES = {
+    'folded-states': _folded_states,
+    'hm-eta': _hm_eta,
+    'phases': _phases,
+    'trajectories': _trajectories,
+    'displacement-map': _displacement_map,
+}
+
+DEFAULT_DIR = Path('docs') / 'figures'
+
+
+def run(args):
+    from folding_planner.errors import InvalidInputError
+
+    names = sorted(FIGURES) if args.name == 'all' else [args.name]
+    if args.name != 'all' and args.name not in FIGURES:
+        raise InvalidInputError(f'unknown figure {args.name!r}; one of: {", ".join(sorted(FIGURES))}, all')
+    if args.output and len(names) > 1:
+        raise InvalidInputError('--output names one file: give one figure NAME')
+    written = {}
+    for name in names:
+        output = Path(args.output) if args.output else DEFAULT_DIR / f'{name}.png'
+        output.parent.mkdir(parents=True, exist_ok=True)
+        written[name] = FIGURES[name](output)
+    return {'written': written}
+
+
+def register(subparsers, common):
+    parser = subparsers.add_parser('figure', parents=[common],
+                                   help="write a paper figure as PNG (docs/figures/NAME.png)")
+    parser.add_argument('name', metavar='NAME',
+                        help='figure name: ' + ', '.join(sorted(FIGURES)) + ', or all')
+    parser.add_argument('--output', help='output PNG path (default docs/figures/NAME.png)')
+    parser.set_defaults(func=run, human=lambda r: '\n'.join(f'{k}: {v}' for k, v in r['written'].items()))
