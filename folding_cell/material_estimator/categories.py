@@ -38,11 +38,23 @@ class CategorySet:
     def eta_range(self):
         return (min(c.eta_min for c in self.categories), max(c.eta_max for c in self.categories))
 
-    def classify(self, eta):
-        """The category whose range holds ``eta``; a clear error when none does."""
+    def classify(self, eta, eta_min=None, eta_max=None):
+        """The category of a material estimated as ``eta`` in ``[eta_min, eta_max]``.
+
+        The category holding ``eta`` when there is one. Otherwise, when the
+        measurement's uncertainty range overlaps categories, the overlapping
+        category nearest to ``eta``: the measurement cannot tell the material
+        from one inside it (Table 1's Georgette, h_m = 12 mm, estimates just
+        above the pliable end 5.2e5 of the top category). Else a clear error.
+        """
         for category in self.categories:
             if category.contains(eta):
                 return category
+        if eta_min is not None and eta_max is not None:
+            overlapping = [c for c in self.categories if c.eta_min < eta_max and eta_min <= c.eta_max]
+            if overlapping:
+                return min(overlapping, key=lambda c: min(abs(math.log(eta / c.eta_min)),
+                                                          abs(math.log(eta / c.eta_max))))
         low, high = self.eta_range
         raise InvalidInputError(
             f'eta = {eta:.3g} 1/m^3 is outside every category; the categories cover '

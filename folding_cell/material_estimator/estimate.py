@@ -29,7 +29,7 @@ def estimate_material(h_m, length=1.0, uncertainty=DEFAULT_UNCERTAINTY, categori
     """Free fold test -> eta_m range -> category at the pliable end (Sect. 4.4)."""
     categories = categories or load_default_categories()
     found = estimate_from_height(h_m, length, uncertainty)
-    category = categories.classify(found.eta_m)
+    category = categories.classify(found.eta_m, found.eta_m_min, found.eta_m_max)
     return MaterialEstimate(
         method='free_fold', h_m=h_m, length=length, eta_m=found.eta_m,
         eta_m_min=found.eta_m_min, eta_m_max=found.eta_m_max,
