@@ -1,0 +1,80 @@
+"""The estimator node over real DDS: answers, refuses bad input, keeps serving."""
+
+import math
+
+import pytest
+from hypothesis import HealthCheck, given, settings, strategies as st
+
+from ros_helpers import call, start_nodes
+
+pytestmark = pytest.mark.ros
+
+
+@pytest.fixture(scope='module')
+def estimator():
+    import rclpy
+    from folding_interfaces.srv import EstimateMaterial
+
+    cell = start_nodes('material_estimator')
+    rclpy.init()
+    node = rclpy.create_node('estimator_probe')
+    client = node.create_client(EstimateMaterial, '/material_estimator/estimate')
+    assert client.wait_for_service(timeout_sec=60.0)
+    yield node, client
+    node.destroy_node()
+    rclpy.shutdown()
+    codes = cell.stop()
+    assert codes['material_estimator'] == 0
+
+
+def test_denim_is_estimated_into_its_table_1_category(estimator):
+    from folding_interfaces.srv import EstimateMaterial
+
+    node, client = estimator
+    # Paper Table 1: denim, h_m = 22 mm -> eta_m 7.7e4, folded with eta_t = 1.0e5.
+    response = call(node, client, EstimateMaterial.Request(h_m=0.022))
+    assert response.success, response.message
+    estimate = response.estimate
+    assert estimate.eta_m_min <= 7.7e4 <= estimate.eta_m_max
+    assert estimate.eta_t == 1.0e5
+    assert estimate.length == 1.0 and estimate.method == 'free_fold'
+
+
+def test_cantilever_over_the_service(estimator):
+    from folding_interfaces.srv import EstimateMaterial
+
+    node, client = estimator
+    # ASTM D1388: 41.5 deg at eta L^3 = 8 -> eta = 8 / 0.04^3 = 1.25e5.
+    response = call(node, client, EstimateMaterial.Request(
+        method='cantilever', overhang=0.04, angle=math.radians(41.5)))
+    assert response.success, response.message
+    assert response.estimate.eta_m == pytest.approx(1.25e5, rel=0.01)
+
+
+numbers = st.one_of(st.just(float('nan')), st.just(float('inf')), st.just(-float('inf')),
+                    st.floats(-1e9, 0.0), st.floats(1.0, 1e12), st.just(0.0))
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(h_m=numbers, uncertainty=st.one_of(numbers, st.just(0.0005)),
+       length=st.one_of(numbers, st.just(1.0)),
+       method=st.sampled_from(['', 'free_fold', 'cantilever', 'magic', ' ', 'FREE_FOLD']))
+def test_bad_requests_get_success_false_with_a_reason(estimator, h_m, uncertainty, length, method):
+    from folding_interfaces.srv import EstimateMaterial
+
+    node, client = estimator
+    response = call(node, client, EstimateMaterial.Request(
+        method=method, h_m=h_m, uncertainty=uncertainty, length=length,
+        overhang=h_m, angle=h_m))
+    # None of these is a measurement a strip can give (h_m out of the model's range,
+    # non-finite or non-positive values, unknown methods).
+    assert response.success is False
+    assert response.message
+
+
+def test_still_serving_after_bad_input(estimator):
+    from folding_interfaces.srv import EstimateMaterial
+
+    node, client = estimator
+    response = call(node, client, EstimateMaterial.Request(h_m=0.02))
+    assert response.success, response.message
