@@ -1,0 +1,251 @@
+"""The arms' controller on mock hardware, without ROS.
+
+Behaves like ros2_control's joint_trajectory_controller with perfect (mock)
+actuators: the commanded state is the state.
+
+- Every trajectory is checked before it is accepted (:func:`validate_trajectory`):
+  known, distinct joint names; one finite value per joint in every field;
+  ``time_from_start`` strictly increasing; positions within the joint limits,
+  given velocities and accelerations within theirs, and the average velocity
+  between consecutive points (from the current position to the first) too, which
+  also catches a jump commanded without velocities. A rejected trajectory leaves
+  the current motion untouched.
+- An accepted trajectory replaces the current one. It starts from the current
+  state, which becomes its point at ``t = 0``, and is interpolated between points
+  as the controller does: quintic when positions, velocities and accelerations
+  are given, cubic with positions and velocities, linear with positions only.
+  Joints the trajectory does not name hold their positions.
+- After the last point the arms hold it; an empty trajectory stops the arms and
+  holds them where they are (that is how a cancelled fold stops).
+"""
+
+import math
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+
+from folding_planner.errors import FoldingCellError, InvalidInputError
+
+
+class TrajectoryRejected(FoldingCellError):
+    """A trajectory the controller refuses; the message is the reason."""
+
+
+@dataclass(frozen=True)
+class JointTrajectoryCommand:
+    """A ``trajectory_msgs/JointTrajectory`` as arrays: rows are points.
+
+    ``velocities``/``accelerations`` are None when no point carries them.
+    """
+
+    joint_names: tuple
+    times: np.ndarray
+    positions: np.ndarray
+    velocities: Optional[np.ndarray] = None
+    accelerations: Optional[np.ndarray] = None
+
+
+@dataclass(frozen=True)
+class ControllerLimits:
+    """Per controller joint: position range, velocity and acceleration limits;
+    ``tolerance`` is the relative margin a command may exceed them by, and
+    ``start_tolerance`` [rad] how far a point at time 0 may be from the current
+    position."""
+
+    lower: np.ndarray
+    upper: np.ndarray
+    velocity: np.ndarray
+    acceleration: np.ndarray
+    tolerance: float
+    start_tolerance: float
+
+
+@dataclass(frozen=True)
+class Status:
+    """What the controller reports (``folding_interfaces/msg/ControllerStatus``)."""
+
+    state: str
+    message: str
+
+
+def _check_field(name, values, points, joints):
+    if values.shape != (points, joints):
+        raise TrajectoryRejected(f'{name}: every point needs {joints} values, one per joint')
+    bad = np.argwhere(~np.isfinite(values))
+    if bad.size:
+        raise TrajectoryRejected(f'point {bad[0][0]}: {name} is not finite')
+
+
+def _check_limit(name, values, bound, joint_names, tolerance):
+    excess = np.abs(values) - bound * (1.0 + tolerance)
+    point, joint = np.unravel_index(np.argmax(excess), excess.shape)
+    if excess[point, joint] > 0.0:
+        raise TrajectoryRejected(
+            f'point {point}: {joint_names[joint]} {name} {abs(values[point, joint]):.4g} '
+            f'exceeds its limit {bound[joint]:.4g}')
+
+
+def validate_trajectory(command, controller_joints, limits, current_positions):
+    """Raise :class:`TrajectoryRejected` with the reason if ``command`` (not empty)
+    is not a trajectory the controller may execute from ``current_positions``."""
+    names = list(command.joint_names)
+    unknown = [name for name in names if name not in controller_joints]
+    if unknown:
+        raise TrajectoryRejected(f'unknown joints: {", ".join(unknown)}')
+    if len(set(names)) != len(names):
+        raise TrajectoryRejected('a joint is named twice')
+    points = len(command.times)
+    times = np.asarray(command.times, dtype=float)
+    if not np.all(np.isfinite(times)):
+        raise TrajectoryRejected('time_from_start is not finite')
+    steps = np.diff(np.concatenate(([0.0], times)))
+    if times[0] < 0.0 or np.any(steps[1:] <= 0.0):
+        point = 0 if times[0] < 0.0 else int(np.argmax(steps[1:] <= 0.0)) + 1
+        raise TrajectoryRejected(f'point {point}: time_from_start not strictly increasing')
+    _check_field('positions', command.positions, points, len(names))
+    for name in ('velocities', 'accelerations'):
+        values = getattr(command, name)
+        if values is not None:
+            _check_field(name, values, points, len(names))
+    index = [controller_joints.index(name) for name in names]
+    lower, upper = limits.lower[index], limits.upper[index]
+    outside = (command.positions < lower) | (command.positions > upper)
+    if np.any(outside):
+        point, joint = np.argwhere(outside)[0]
+        raise TrajectoryRejected(
+            f'point {point}: {names[joint]} position {command.positions[point, joint]:.4f} '
+            f'outside its limits [{lower[joint]:.4f}, {upper[joint]:.4f}]')
+    velocity, acceleration = limits.velocity[index], limits.acceleration[index]
+    if command.velocities is not None:
+        _check_limit('velocity', command.velocities, velocity, names, limits.tolerance)
+    if command.accelerations is not None:
+        _check_limit('acceleration', command.accelerations, acceleration, names, limits.tolerance)
+    start = np.asarray(current_positions, dtype=float)[index]
+    travelled = np.abs(np.diff(np.vstack((start, command.positions)), axis=0))
+    if steps[0] == 0.0:
+        if np.any(travelled[0] > limits.start_tolerance):
+            raise TrajectoryRejected(
+                f'point 0: at time 0 but {np.max(travelled[0]):.4f} rad from the current position')
+        travelled, steps = travelled[1:], steps[1:]
+    _check_limit('average velocity', travelled / steps[:, None], velocity, names, limits.tolerance)
+
+
+def hermite_coefficients(p0, v0, a0, p1, v1, a1, duration):
+    """Coefficients ``c_0..c_5`` of ``p(t) = sum c_k t^k`` on ``[0, T]`` matching
+    position, velocity and acceleration at both ends (quintic Hermite)."""
+    T = duration
+    dp = p1 - p0
+    return np.array([
+        p0, v0, 0.5 * a0,
+        (20 * dp - (8 * v1 + 12 * v0) * T - (3 * a0 - a1) * T ** 2) / (2 * T ** 3),
+        (-30 * dp + (14 * v1 + 16 * v0) * T + (3 * a0 - 2 * a1) * T ** 2) / (2 * T ** 4),
+        (12 * dp - 6 * (v1 + v0) * T + (a1 - a0) * T ** 2) / (2 * T ** 5)])
+
+
+def segment_coefficients(p0, v0, a0, p1, v1, a1, duration, order):
+    """The controller's interpolation of one segment: ``order`` 5 (quintic),
+    3 (cubic: end accelerations free, ``c_4 = c_5 = 0``) or 1 (linear)."""
+    T = duration
+    zero = np.zeros_like(p0)
+    if order == 5:
+        return hermite_coefficients(p0, v0, a0, p1, v1, a1, T)
+    if order == 3:
+        dp = p1 - p0
+        return np.array([p0, v0, (3 * dp - (2 * v0 + v1) * T) / T ** 2,
+                         (-2 * dp + (v0 + v1) * T) / T ** 3, zero, zero])
+    return np.array([p0, (p1 - p0) / T, zero, zero, zero, zero])
+
+
+def evaluate_polynomial(coefficients, t):
+    """Position, velocity and acceleration of ``sum c_k t^k`` at ``t``."""
+    powers = t ** np.arange(6)
+    k = np.arange(6)
+    position = powers @ coefficients
+    velocity = (k[1:] * powers[:-1]) @ coefficients[1:]
+    acceleration = (k[2:] * (k[2:] - 1) * powers[:-2]) @ coefficients[2:]
+    return position, velocity, acceleration
+
+
+class FakeController:
+    """State of the mock arms and of the trajectory being executed.
+
+    ``sample(now)`` gives the joint state at time ``now`` (seconds on any
+    monotonic clock); ``command(trajectory, now)`` takes a new trajectory. Both
+    return the :class:`Status` when it changes, else None.
+    """
+
+    def __init__(self, joint_names, limits, initial_positions):
+        self.joint_names = list(joint_names)
+        self.limits = limits
+        zeros = np.zeros(len(self.joint_names))
+        self._hold = (np.array(initial_positions, dtype=float), zeros, zeros)
+        self._segments = None
+        self.status = Status('idle', 'holding the initial posture')
+
+    def command(self, trajectory, now):
+        """Accept or reject ``trajectory`` (a :class:`JointTrajectoryCommand`)."""
+        position, velocity, acceleration = self.sample(now)[0]
+        if len(trajectory.times) == 0:
+            self._hold = (position, np.zeros_like(position), np.zeros_like(position))
+            self._segments = None
+            return self._report('holding', 'stopped by an empty trajectory: holding position')
+        try:
+            validate_trajectory(trajectory, self.joint_names, self.limits, position)
+        except TrajectoryRejected as reason:
+            return Status('rejected', str(reason))
+        self._segments = self._plan_segments(trajectory, now, position, velocity, acceleration)
+        return self._report('executing', f'executing {len(trajectory.times)} points '
+                                         f'over {trajectory.times[-1]:.3f} s')
+
+    def _plan_segments(self, trajectory, now, position, velocity, acceleration):
+        """Polynomial pieces from the current state through every point."""
+        index = [self.joint_names.index(name) for name in trajectory.joint_names]
+        order = 1 if trajectory.velocities is None else 3 if trajectory.accelerations is None else 5
+        points = len(trajectory.times)
+        full = np.tile(position, (points, 1))
+        full[:, index] = trajectory.positions
+        rates = [np.zeros((points, len(position))) for _ in range(2)]
+        for rate, given in zip(rates, (trajectory.velocities, trajectory.accelerations)):
+            if given is not None:
+                rate[:, index] = given
+        times = np.concatenate(([0.0], trajectory.times))
+        states = (np.vstack((position, full)), np.vstack((velocity, rates[0])),
+                  np.vstack((acceleration, rates[1])))
+        segments = []
+        for k in range(points):
+            if times[k + 1] > times[k]:
+                segments.append((now + times[k], times[k + 1] - times[k], segment_coefficients(
+                    *(s[k] for s in states), *(s[k + 1] for s in states), times[k + 1] - times[k], order)))
+        return segments, (full[-1], np.zeros_like(position), np.zeros_like(position))
+
+    def sample(self, now):
+        """``((position, velocity, acceleration), status change or None)`` at ``now``."""
+        if self._segments is None:
+            return self._hold, None
+        segments, end_state = self._segments
+        if not segments or now >= segments[-1][0] + segments[-1][1]:
+            self._hold = end_state
+            self._segments = None
+            return self._hold, self._report('done', 'trajectory finished: holding its last point')
+        for start, duration, coefficients in segments:
+            if now < start + duration:
+                break
+        return evaluate_polynomial(coefficients, min(max(now - start, 0.0), duration)), None
+
+    def _report(self, state, message):
+        self.status = Status(state, message)
+        return self.status
+
+
+def limits_from_cell(cell, joint_limits, tolerance, start_tolerance):
+    """Controller limits from the cell model (positions) and its configured
+    velocity and acceleration limits (a ``timing.JointLimits``)."""
+    for name, value in (('tolerance', tolerance), ('start_tolerance', start_tolerance)):
+        if not (math.isfinite(value) and value >= 0.0):
+            raise InvalidInputError(f'controller limits: {name} must be a non-negative number')
+    return ControllerLimits(lower=cell.model.lowerPositionLimit.copy(),
+                            upper=cell.model.upperPositionLimit.copy(),
+                            velocity=joint_limits.velocity.copy(),
+                            acceleration=joint_limits.acceleration.copy(),
+                            tolerance=tolerance, start_tolerance=start_tolerance)
