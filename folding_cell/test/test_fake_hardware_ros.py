@@ -1,0 +1,113 @@
+"""The fake_hardware node over real DDS: joint states, trajectories, rejections, stop."""
+
+import subprocess
+import time
+
+import numpy as np
+import pytest
+
+from folding_cli.bringup import node_command
+
+pytestmark = pytest.mark.ros
+
+
+@pytest.fixture(scope='module')
+def fake_hardware():
+    process = subprocess.Popen(node_command('fake_hardware'), stdout=subprocess.DEVNULL,
+                               stderr=subprocess.STDOUT, start_new_session=True)
+    yield process
+    process.terminate()
+    process.wait(timeout=20)
+
+
+@pytest.fixture(scope='module')
+def probe(fake_hardware):
+    import rclpy
+    from rclpy.qos import QoSDurabilityPolicy, QoSProfile
+    from sensor_msgs.msg import JointState
+    from trajectory_msgs.msg import JointTrajectory
+
+    from folding_interfaces.msg import ControllerStatus
+
+    rclpy.init()
+    node = rclpy.create_node('fake_hardware_probe')
+    seen = {'states': [], 'status': []}
+    node.create_subscription(JointState, '/joint_states', seen['states'].append, 50)
+    node.create_subscription(ControllerStatus, '/dual_arm_controller/status', seen['status'].append,
+                             QoSProfile(depth=10, durability=QoSDurabilityPolicy.TRANSIENT_LOCAL))
+    publisher = node.create_publisher(JointTrajectory, '/dual_arm_controller/joint_trajectory', 10)
+    yield node, publisher, seen
+    node.destroy_node()
+    rclpy.shutdown()
+
+
+def spin_until(node, condition, timeout=30.0):
+    import rclpy
+
+    deadline = time.monotonic() + timeout
+    while not condition():
+        assert time.monotonic() < deadline, 'timed out waiting for the fake hardware'
+        rclpy.spin_once(node, timeout_sec=0.05)
+
+
+def latest_state(probe):
+    node, _, seen = probe
+    count = len(seen['states'])
+    spin_until(node, lambda: len(seen['states']) > count)
+    return seen['states'][-1]
+
+
+def send(probe, names, points):
+    """Publish a trajectory (``points``: (time, positions, velocities)) and
+    return the status the controller answers with."""
+    from builtin_interfaces.msg import Duration
+    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+    node, publisher, seen = probe
+    spin_until(node, lambda: publisher.get_subscription_count() > 0)
+    msg = JointTrajectory(joint_names=list(names))
+    for t, positions, velocities in points:
+        msg.points.append(JointTrajectoryPoint(
+            positions=list(positions), velocities=list(velocities),
+            time_from_start=Duration(sec=int(t), nanosec=int(round((t % 1) * 1e9)))))
+    count = len(seen['status'])
+    publisher.publish(msg)
+    spin_until(node, lambda: len(seen['status']) > count)
+    return seen['status'][count]
+
+
+def test_joint_states_for_both_arms_at_50_hz_or_more(probe):
+    node, _, seen = probe
+    spin_until(node, lambda: len(seen['states']) >= 20)
+    states = seen['states'][-20:]
+    assert list(states[0].name) == [f'{arm}_{joint}' for arm in ('r1', 'r2') for joint in (
+        'shoulder_pan_joint', 'shoulder_lift_joint', 'elbow_joint',
+        'wrist_1_joint', 'wrist_2_joint', 'wrist_3_joint')]
+    stamps = [s.header.stamp.sec + 1e-9 * s.header.stamp.nanosec for s in states]
+    # Stamps, not arrival times: the rate the node claims is what counts.
+    assert (stamps[-1] - stamps[0]) / (len(stamps) - 1) <= 1 / 50
+
+
+def test_malformed_trajectory_is_rejected_and_the_arms_hold(probe):
+    before = np.array(latest_state(probe).position)
+    status = send(probe, ['r1_elbow_joint', 'r9_joint'], [(1.0, [2.0, 0.0], [])])
+    assert status.state == 'rejected' and 'unknown joints: r9_joint' in status.message
+    status = send(probe, ['r1_elbow_joint'], [(1.0, [2.2], []), (0.5, [2.2], [])])
+    assert status.state == 'rejected' and 'not strictly increasing' in status.message
+    np.testing.assert_array_equal(latest_state(probe).position, before)
+
+
+def test_trajectory_is_followed_and_an_empty_one_stops_it(probe):
+    node, _, seen = probe
+    start = np.array(latest_state(probe).position)
+    status = send(probe, ['r1_shoulder_pan_joint'], [(4.0, [start[0] + 0.4], [0.0])])
+    assert status.state == 'executing'
+    spin_until(node, lambda: seen['states'][-1].position[0] > start[0] + 0.05)
+    status = send(probe, [], [])
+    assert status.state == 'holding'
+    stopped = np.array(latest_state(probe).position)
+    assert start[0] + 0.05 < stopped[0] < start[0] + 0.4
+    for _ in range(10):
+        held = latest_state(probe)
+        np.testing.assert_array_equal(held.position, stopped)
+        assert max(abs(v) for v in held.velocity) == 0.0
