@@ -83,7 +83,7 @@ def main(argv=None):
         return result
     if result is not None:
         print_result(result, args)
-    return 0
+    return getattr(args, 'exit_code', 0)
 
 
 if __name__ == '__main__':

@@ -1,0 +1,69 @@
+"""``folding-cell demo``: the whole cell on fake hardware folds one strip.
+
+Brings up every node (the fake hardware's strip twin gets the true material
+``--eta-m``), waits until the cell's interface is up, sends a fold with the
+operator's measured ``--h-m`` (so the executor asks the estimator for the
+category), prints the report and stops the cell. Defaults: Table 1's denim,
+h_m = 22 mm measured, true eta_m = 7.7e4 1/m^3.
+"""
+
+import os
+import sys
+import time
+
+from folding_cli.commands.fold import add_strip_arguments, strip_from_args
+
+
+def run(args):
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+
+    from folding_cli.bringup import CellProcesses
+    from folding_cli.cell_graph import wait_for_cell
+    from folding_cli.fold_client import FoldClientError, format_report, send_fold
+
+    strip = strip_from_args(args)
+    os.makedirs('log', exist_ok=True)
+    log_path = os.path.abspath(os.path.join('log', f'demo-{time.strftime("%Y%m%d-%H%M%S")}.log'))
+    overrides = {'fake_hardware': [('eta_m', repr(float(args.eta_m))),
+                                   ('strip_length', repr(float(strip['length'])))]}
+    say = (lambda text: None) if args.json else (lambda text: print(text, file=sys.stderr))
+    with open(log_path, 'w', encoding='utf-8') as log:
+        cell = CellProcesses(overrides=overrides, stdout=log)
+        say(f'demo: bringing up the cell on fake hardware (node logs: {log_path})')
+        cell.start()
+        try:
+            rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+            probe = rclpy.create_node('demo_probe')
+            try:
+                missing = wait_for_cell(probe, timeout=args.ready_timeout)
+            finally:
+                probe.destroy_node()
+                rclpy.try_shutdown()
+            if missing:
+                raise FoldClientError(f'the cell did not come up within {args.ready_timeout:g} s; '
+                                      f'missing: {"; ".join(missing)} (see {log_path})')
+            say(f'demo: folding a {strip["length"]:g} m x {strip["width"]:g} m strip, '
+                f'measured h_m = {args.h_m * 1e3:.1f} mm, true eta_m = {args.eta_m:.3g} 1/m^3')
+            result = send_fold(strip, h_m=args.h_m, method=args.method, progress=not args.json)
+        finally:
+            codes = cell.stop()
+    result.update({'h_m': args.h_m, 'eta_m': args.eta_m, 'node_exit_codes': codes,
+                   'log': log_path})
+    args.human = format_report
+    args.exit_code = 0 if result['success'] else 1
+    return result
+
+
+def register(subparsers, common):
+    parser = subparsers.add_parser(
+        'demo', parents=[common],
+        help='bring up the cell on fake hardware, fold one strip, print a report')
+    parser.add_argument('--h-m', type=float, default=0.022,
+                        help='measured folded height [m] (default 0.022, Table 1 denim)')
+    parser.add_argument('--eta-m', type=float, default=7.7e4,
+                        help='true eta of the fake hardware\'s strip [1/m^3] (default 7.7e4)')
+    parser.add_argument('--ready-timeout', type=float, default=90.0,
+                        help='seconds to wait for the cell to come up (default 90)')
+    add_strip_arguments(parser)
+    parser.set_defaults(func=run)

@@ -1,0 +1,123 @@
+"""The operator's action client of ``/folding_executor/execute_fold``.
+
+Like ``ros2 action send_goal --feedback``: sends one fold, shows the executor's
+feedback as a progress bar, cancels the goal on Ctrl-C (the executor then stops
+the arms where they are) and returns the result as a dict in SI units.
+"""
+
+import math
+import sys
+import time
+
+import yaml
+
+from folding_common.paths import config_path
+from folding_planner.errors import FoldingCellError
+
+
+class FoldClientError(FoldingCellError):
+    """The fold could not be sent or its result not received."""
+
+
+def default_placement():
+    """The strip placement of ``config/cell.yaml`` (table frame)."""
+    with open(config_path('cell.yaml'), encoding='utf-8') as handle:
+        return dict(yaml.safe_load(handle)['default_placement'])
+
+
+def result_dict(result):
+    return {'success': bool(result.success), 'message': result.message,
+            'category': result.category, 'eta_t': result.eta_t, 'duration': result.duration,
+            'max_path_deviation': result.max_path_deviation,
+            'displacement': result.displacement, 'bag_path': result.bag_path}
+
+
+def send_fold(strip, eta_t=0.0, h_m=0.0, method="", server_timeout=10.0, progress=True):
+    """Send one fold goal and wait for its result; return the result dict."""
+    import rclpy
+    from rclpy.action import ActionClient
+    from rclpy.signals import SignalHandlerOptions
+
+    from folding_interfaces.action import ExecuteFold
+    from folding_interfaces.msg import StripPlacement
+
+    goal = ExecuteFold.Goal(strip=StripPlacement(**{k: float(v) for k, v in strip.items()}),
+                            eta_t=float(eta_t), h_m=float(h_m), method=method)
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    node = rclpy.create_node('fold_client')
+    bar = _ProgressBar(progress)
+    try:
+        client = ActionClient(node, ExecuteFold, '/folding_executor/execute_fold')
+        if not client.wait_for_server(timeout_sec=server_timeout):
+            raise FoldClientError('no /folding_executor/execute_fold server; '
+                                  'is the cell up (./folding-cell bringup)?')
+        sent = client.send_goal_async(goal, feedback_callback=lambda fb: bar.update(fb.feedback))
+        handle = _spin_until(node, sent, server_timeout, 'goal acceptance')
+        if not handle.accepted:
+            raise FoldClientError('the executor rejected the fold goal (another fold running?)')
+        result_future = handle.get_result_async()
+        try:
+            while not result_future.done():
+                rclpy.spin_once(node, timeout_sec=0.1)
+        except KeyboardInterrupt:
+            print('\nfold: cancelling; the arms stop where they are', file=sys.stderr)
+            _spin_until(node, handle.cancel_goal_async(), 10.0, 'cancellation')
+            _spin_until(node, result_future, 30.0, 'the cancelled result')
+        return result_dict(result_future.result().result)
+    finally:
+        bar.close()
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+def _spin_until(node, future, timeout, what):
+    import rclpy
+
+    deadline = time.monotonic() + timeout
+    while not future.done():
+        if time.monotonic() > deadline:
+            raise FoldClientError(f'timed out after {timeout:g} s waiting for {what}')
+        rclpy.spin_once(node, timeout_sec=0.1)
+    return future.result()
+
+
+class _ProgressBar:
+    """tqdm bar driven by ExecuteFold feedback (phase and progress 0..1)."""
+
+    def __init__(self, enabled):
+        self.bar = None
+        if enabled:
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=100, unit='%', file=sys.stderr, leave=False,
+                            bar_format='{desc:>12s} {bar} {n:.0f}% [{elapsed}]')
+
+    def update(self, feedback):
+        if self.bar is None:
+            return
+        self.bar.set_description_str(feedback.phase)
+        self.bar.n = max(0.0, min(100.0, 100.0 * feedback.progress))
+        self.bar.set_postfix_str(f'dev {feedback.path_deviation * 1e3:.2f} mm')
+        self.bar.refresh()
+
+    def close(self):
+        if self.bar is not None:
+            self.bar.close()
+
+
+def format_report(result):
+    """The short report an operator reads after a fold."""
+    def mm(value):
+        return 'n/a' if value is None or not math.isfinite(value) else f'{value * 1e3:.2f} mm'
+
+    lines = [f'fold        {"succeeded" if result["success"] else "FAILED"}: {result["message"]}']
+    if result.get('category'):
+        lines.append(f'category    {result["category"]}')
+    if result.get('eta_t'):
+        lines.append(f'eta_t       {result["eta_t"]:.3g} 1/m^3')
+    lines += [f'duration    {result["duration"]:.2f} s',
+              f'path dev.   {mm(result["max_path_deviation"])} (executed vs planned grasp path)',
+              f'displacement {mm(result["displacement"])} (negative: short of the fixed edge)']
+    if result.get('bag_path'):
+        lines.append(f'bag         {result["bag_path"]}')
+    return '\n'.join(lines)
