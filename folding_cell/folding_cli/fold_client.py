@@ -32,7 +32,7 @@ def result_dict(result):
             'displacement': result.displacement, 'bag_path': result.bag_path}
 
 
-def send_fold(strip, eta_t=0.0, h_m=0.0, method="", server_timeout=10.0, progress=True):
+def send_fold(strip, eta_t=0.0, h_m=0.0, method='', server_timeout=10.0, progress=True):
     """Send one fold goal and wait for its result; return the result dict."""
     import rclpy
     from rclpy.action import ActionClient

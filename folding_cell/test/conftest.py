@@ -1,4 +1,4 @@
-"""Test-wide settings: an isolated ROS domain per test session, on loopback.
+"""Test-wide settings: an isolated ROS domain and cache per test session.
 
 Every pytest session picks its own ROS_DOMAIN_ID before rclpy is imported, so
 concurrent sessions (and a cell an operator runs) never see each other's nodes;
@@ -7,6 +7,7 @@ the nodes the tests start as separate processes inherit it.
 
 import os
 import random
+import tempfile
 
 import pytest
 
@@ -14,6 +15,9 @@ os.environ['ROS_DOMAIN_ID'] = os.environ.get('FOLDING_TEST_DOMAIN_ID') or str(ra
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 os.environ.setdefault('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')
 os.environ.setdefault('MPLBACKEND', 'Agg')
+# Trajectory library and h_m curve caches of this session only: a test never
+# answers from a file an earlier run (or an operator) left behind.
+os.environ['FOLDING_CELL_CACHE'] = tempfile.mkdtemp(prefix='folding-cell-test-cache-')
 
 
 def pytest_configure(config):
