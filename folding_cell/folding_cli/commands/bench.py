@@ -1,6 +1,7 @@
 """``folding-cell bench``: run the benchmark cases of ``folding_cli.benchmarks``."""
 
 import fnmatch
+import json
 import importlib
 import pkgutil
 import sys
@@ -34,6 +35,10 @@ def _format(rows):
         lines.append(f'{row["name"]:44s} {med:>10s} {base:>10s} {ratio}  {target}')
         if row.get('error'):
             lines.append(f'    error: {row["error"]}')
+        if row.get('baseline_failed'):
+            lines.append(f'    baseline failed: {row["baseline_failed"]}')
+        if row.get('details'):
+            lines.append(f'    {json.dumps(row["details"])}')
     return '\n'.join(lines)
 
 
