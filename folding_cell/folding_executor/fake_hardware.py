@@ -144,8 +144,12 @@ def hermite_coefficients(p0, v0, a0, p1, v1, a1, duration):
 
 
 def segment_coefficients(p0, v0, a0, p1, v1, a1, duration, order):
-    """The controller's interpolation of one segment: ``order`` 5 (quintic),
-    3 (cubic: end accelerations free, ``c_4 = c_5 = 0``) or 1 (linear)."""
+    """The controller's interpolation of segments: ``order`` 5 (quintic), 3
+    (cubic: end accelerations free, ``c_4 = c_5 = 0``) or 1 (linear).
+
+    Works on one segment or on many at once (rows, with ``duration`` a column);
+    the result's first axis is the power of ``t``.
+    """
     T = duration
     zero = np.zeros_like(p0)
     if order == 5:
@@ -199,39 +203,42 @@ class FakeController:
                                          f'over {trajectory.times[-1]:.3f} s')
 
     def _plan_segments(self, trajectory, now, position, velocity, acceleration):
-        """Polynomial pieces from the current state through every point."""
+        """Polynomial pieces from the current state through every point:
+        ``(start times, durations, coefficients[piece, power, joint], end state)``."""
         index = [self.joint_names.index(name) for name in trajectory.joint_names]
         order = 1 if trajectory.velocities is None else 3 if trajectory.accelerations is None else 5
         points = len(trajectory.times)
-        full = np.tile(position, (points, 1))
-        full[:, index] = trajectory.positions
-        rates = [np.zeros((points, len(position))) for _ in range(2)]
-        for rate, given in zip(rates, (trajectory.velocities, trajectory.accelerations)):
+        zero = np.zeros_like(position)
+        states = []
+        # Joints the trajectory does not name stay where they are, at rest.
+        for current, unnamed, given in ((position, position, trajectory.positions),
+                                        (velocity, zero, trajectory.velocities),
+                                        (acceleration, zero, trajectory.accelerations)):
+            full = np.tile(unnamed, (points, 1))
             if given is not None:
-                rate[:, index] = given
+                full[:, index] = given
+            states.append(np.vstack((current, full)))
         times = np.concatenate(([0.0], trajectory.times))
-        states = (np.vstack((position, full)), np.vstack((velocity, rates[0])),
-                  np.vstack((acceleration, rates[1])))
-        segments = []
-        for k in range(points):
-            if times[k + 1] > times[k]:
-                segments.append((now + times[k], times[k + 1] - times[k], segment_coefficients(
-                    *(s[k] for s in states), *(s[k + 1] for s in states), times[k + 1] - times[k], order)))
-        return segments, (full[-1], np.zeros_like(position), np.zeros_like(position))
+        durations = np.diff(times)
+        moving = durations > 0.0
+        coefficients = segment_coefficients(
+            *(state[:-1][moving] for state in states), *(state[1:][moving] for state in states),
+            durations[moving][:, None], order)
+        end = (states[0][-1], zero, zero)
+        return now + times[:-1][moving], durations[moving], np.moveaxis(coefficients, 0, 1), end
 
     def sample(self, now):
         """``((position, velocity, acceleration), status change or None)`` at ``now``."""
         if self._segments is None:
             return self._hold, None
-        segments, end_state = self._segments
-        if not segments or now >= segments[-1][0] + segments[-1][1]:
+        starts, durations, coefficients, end_state = self._segments
+        piece = int(np.searchsorted(starts + durations, now, side='right'))
+        if piece >= len(starts):
             self._hold = end_state
             self._segments = None
             return self._hold, self._report('done', 'trajectory finished: holding its last point')
-        for start, duration, coefficients in segments:
-            if now < start + duration:
-                break
-        return evaluate_polynomial(coefficients, min(max(now - start, 0.0), duration)), None
+        local = min(max(now - starts[piece], 0.0), durations[piece])
+        return evaluate_polynomial(coefficients[piece], local), None
 
     def _report(self, state, message):
         self.status = Status(state, message)
