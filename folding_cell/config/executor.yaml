@@ -1,3 +1,7 @@
 folding_executor:
   ros__parameters:
     joint_state_timeout: 1.0   # [s] abort a fold when /joint_states is older
+    cell_config: ''            # cell YAML (model, limits, placement); empty: config/cell.yaml
+    service_timeout: 300.0     # [s] longest wait for the estimator or the planner
+    execution_margin: 5.0      # [s] abort when the controller is not done this long after plan
+    monitor_rate: 20.0         # [Hz] feedback and checks during the motion

@@ -1,36 +1,244 @@
 """ROS node of the executor: the ``/folding_executor/execute_fold`` action
-(folding_interfaces/action/ExecuteFold)."""
+(folding_interfaces/action/ExecuteFold).
+
+A goal is folded in steps, each reported as feedback: estimate eta_t from h_m
+(``/material_estimator/estimate``) unless eta_t is given, plan the path
+(``/folding_planner/plan``), IK and timing (:mod:`folding_executor.execution`),
+then one ``trajectory_msgs/JointTrajectory`` on
+``/dual_arm_controller/joint_trajectory`` that the node follows on
+``/joint_states`` and ``/dual_arm_controller/status`` until the controller is
+done. Anything refused before the trajectory is published moves nothing; a
+cancel, stale joint states or a late controller stop the arms with an empty
+trajectory. The cell's URDF is published once, latched, on
+``/robot_description``.
+"""
+
+import math
+import threading
+import time
 
 from folding_common.node_runner import run_node
 from folding_common.params import ParamSpec
+from folding_planner.errors import FoldingCellError
 
 NODE_NAME = 'folding_executor'
 
 PARAMETERS = (
     ParamSpec('joint_state_timeout', 1.0,
               'abort a fold when /joint_states is older than this [s]', min=0.05, max=60.0),
+    ParamSpec('cell_config', '', "the cell's YAML (model, limits, placement); empty: config/cell.yaml"),
+    ParamSpec('service_timeout', 300.0,
+              'longest wait for the estimator or the planner (a new BVP plan takes minutes) [s]',
+              min=1.0, max=3600.0),
+    ParamSpec('execution_margin', 5.0,
+              'abort when the controller is not done this long after the planned duration [s]',
+              min=0.1, max=600.0),
+    ParamSpec('monitor_rate', 20.0, 'rate of feedback and checks during the motion [Hz]',
+              min=1.0, max=200.0),
 )
 
 
+class FoldAborted(FoldingCellError):
+    """The fold stopped after the trajectory was published."""
+
+
+def joint_trajectory_msg(joint_names, trajectory):
+    """The timed trajectory as a ``JointTrajectory`` (header.stamp 0: start on
+    arrival). Its first sample, the current state, is left out: the controller
+    starts from its own current state."""
+    from builtin_interfaces.msg import Duration
+    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+    msg = JointTrajectory(joint_names=list(joint_names))
+    for t, q, qd, qdd in zip(trajectory.time[1:], trajectory.q[1:], trajectory.qd[1:], trajectory.qdd[1:]):
+        nanoseconds = int(round(t * 1e9))
+        msg.points.append(JointTrajectoryPoint(
+            positions=q.tolist(), velocities=qd.tolist(), accelerations=qdd.tolist(),
+            time_from_start=Duration(sec=nanoseconds // 10**9, nanosec=nanoseconds % 10**9)))
+    return msg
+
+
 def make_node():
-    from rclpy.action import ActionServer
+    import numpy as np
+    from rclpy.action import ActionServer, CancelResponse, GoalResponse
     from rclpy.callback_groups import ReentrantCallbackGroup
     from rclpy.node import Node
+    from rclpy.qos import QoSDurabilityPolicy, QoSProfile
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import String
+    from trajectory_msgs.msg import JointTrajectory
 
     from folding_common.params import declare_parameters
+    from folding_executor.cell import build_cell, load_cell_config
+    from folding_executor.execution import (
+        FoldMonitor, solve_fold_joints, time_fold_motion, validate_fold_trajectory)
+    from folding_executor.placement import StripPlacement
     from folding_interfaces.action import ExecuteFold
+    from folding_interfaces.msg import ControllerStatus
+    from folding_interfaces.srv import EstimateMaterial, PlanFold
+
+    latched = QoSProfile(depth=10, durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
 
     class ExecutorNode(Node):
         def __init__(self):
             super().__init__(NODE_NAME)
             self.params = declare_parameters(self, PARAMETERS)
+            self.config = load_cell_config(self.params['cell_config'] or None)
+            self.cell = build_cell(self.config)
+            self.busy = threading.Lock()
+            self.state_lock = threading.Lock()
+            self.joint_state = None
+            self.statuses = []
+            inputs = ReentrantCallbackGroup()
+            self.create_subscription(JointState, '/joint_states', self.on_joint_state, 10,
+                                     callback_group=inputs)
+            self.create_subscription(ControllerStatus, '/dual_arm_controller/status', self.on_status,
+                                     latched, callback_group=inputs)
+            self.trajectory_pub = self.create_publisher(
+                JointTrajectory, '/dual_arm_controller/joint_trajectory', 10)
+            self.description_pub = self.create_publisher(String, '/robot_description', latched)
+            self.description_pub.publish(String(data=self.cell.urdf))
+            clients = ReentrantCallbackGroup()
+            self.planner = self.create_client(PlanFold, '/folding_planner/plan', callback_group=clients)
+            self.estimator = self.create_client(EstimateMaterial, '/material_estimator/estimate',
+                                                callback_group=clients)
             self.action_server = ActionServer(
                 self, ExecuteFold, '~/execute_fold', self.execute,
+                goal_callback=self.on_goal, cancel_callback=lambda _goal: CancelResponse.ACCEPT,
                 callback_group=ReentrantCallbackGroup())
 
+        def on_joint_state(self, msg):
+            index = {name: k for k, name in enumerate(msg.name)}
+            if not all(name in index for name in self.cell.joint_names):
+                return
+            q = np.array([msg.position[index[name]] for name in self.cell.joint_names])
+            with self.state_lock:
+                self.joint_state = (time.monotonic(), q)
+
+        def on_status(self, msg):
+            with self.state_lock:
+                self.statuses.append(msg)
+
+        def on_goal(self, _goal):
+            return GoalResponse.REJECT if self.busy.locked() else GoalResponse.ACCEPT
+
+        def current_q(self):
+            """The latest joint state, or an error when it is older than the timeout."""
+            with self.state_lock:
+                state = self.joint_state
+            timeout = self.params['joint_state_timeout']
+            if state is None or time.monotonic() - state[0] > timeout:
+                raise FoldAborted(f'no /joint_states for {timeout} s: is the arm controller running?')
+            return state[1]
+
+        def wait_for_joint_state(self):
+            deadline = time.monotonic() + self.params['joint_state_timeout']
+            while self.joint_state is None and time.monotonic() < deadline:
+                time.sleep(0.01)
+            return self.current_q()
+
+        def call(self, client, request, what):
+            """A service call from inside the action's callback (another thread
+            of the executor delivers the answer)."""
+            if not client.wait_for_service(timeout_sec=5.0):
+                raise FoldingCellError(f'{client.srv_name} is not available')
+            done = threading.Event()
+            future = client.call_async(request)
+            future.add_done_callback(lambda _f: done.set())
+            if not done.wait(self.params['service_timeout']):
+                client.remove_pending_request(future)
+                raise FoldingCellError(f'{what}: no answer within {self.params["service_timeout"]} s')
+            response = future.result()
+            if not response.success:
+                raise FoldingCellError(f'{what}: {response.message}')
+            return response
+
+        def feedback(self, goal_handle, phase, progress=0.0, deviation=0.0):
+            goal_handle.publish_feedback(ExecuteFold.Feedback(
+                phase=phase, progress=float(progress), path_deviation=float(deviation)))
+
+        def stop_arms(self):
+            self.trajectory_pub.publish(JointTrajectory(joint_names=list(self.cell.joint_names)))
+
         def execute(self, goal_handle):
-            goal_handle.abort()
-            return ExecuteFold.Result(success=False, message='not implemented yet')
+            with self.busy:
+                result = ExecuteFold.Result(displacement=math.nan)
+                try:
+                    self.fold(goal_handle, goal_handle.request, result)
+                except FoldingCellError as reason:
+                    result.success, result.message = False, str(reason)
+                    self.get_logger().warning(f'fold failed: {reason}')
+                if goal_handle.is_cancel_requested:
+                    goal_handle.canceled()
+                elif result.success:
+                    goal_handle.succeed()
+                else:
+                    goal_handle.abort()
+                return result
+
+        def fold(self, goal_handle, goal, result):
+            strip = goal.strip
+            placement = StripPlacement(strip.x, strip.y, strip.yaw, strip.length, strip.width)
+            eta_t = goal.eta_t
+            if not eta_t > 0.0:
+                self.feedback(goal_handle, 'estimating')
+                estimate = self.call(self.estimator, EstimateMaterial.Request(
+                    method='free_fold', h_m=goal.h_m, length=strip.length), 'material estimate').estimate
+                result.category, eta_t = estimate.category, estimate.eta_t
+            result.eta_t = float(eta_t)
+            self.feedback(goal_handle, 'planning')
+            planned = self.call(self.planner, PlanFold.Request(
+                eta_t=float(eta_t), length=strip.length, method=goal.method), 'planner').trajectory
+            path = validate_fold_trajectory(planned.x, planned.y, planned.theta, planned.phase)
+            self.feedback(goal_handle, 'ik')
+            q_current = self.wait_for_joint_state()
+            joints = solve_fold_joints(self.cell, self.config, placement, path, q_current)
+            self.feedback(goal_handle, 'timing')
+            motion = time_fold_motion(self.cell, self.config, path, joints, q_current)
+            self.follow(goal_handle, motion, result)
+
+        def follow(self, goal_handle, motion, result):
+            """Publish the motion and watch it until the controller is done."""
+            monitor = FoldMonitor(self.cell, motion)
+            with self.state_lock:
+                seen = len(self.statuses)
+            start = time.monotonic()
+            self.trajectory_pub.publish(joint_trajectory_msg(self.cell.joint_names, motion.trajectory))
+            deadline = start + motion.trajectory.duration + self.params['execution_margin']
+            period = 1.0 / self.params['monitor_rate']
+            accepted = False
+            while True:
+                if goal_handle.is_cancel_requested:
+                    self.stop_arms()
+                    raise FoldAborted('cancelled: the arms were stopped where they were')
+                try:
+                    q = self.current_q()
+                except FoldAborted:
+                    self.stop_arms()
+                    raise
+                phase, progress, deviation = monitor.update(q)
+                self.feedback(goal_handle, phase, progress, deviation)
+                with self.state_lock:
+                    news, seen = self.statuses[seen:], len(self.statuses)
+                for status in news:
+                    if status.state == 'rejected' and not accepted:
+                        raise FoldAborted(f'the controller rejected the trajectory: {status.message}')
+                    accepted = accepted or status.state == 'executing'
+                    if accepted and status.state == 'done':
+                        monitor.update(self.current_q())
+                        result.success = True
+                        result.duration = time.monotonic() - start
+                        result.max_path_deviation = monitor.max_deviation
+                        result.message = (f'folded in {result.duration:.1f} s; largest grasp path '
+                                          f'deviation {1e3 * monitor.max_deviation:.3f} mm')
+                        return
+                    if accepted and status.state == 'holding':
+                        raise FoldAborted(f'the controller stopped: {status.message}')
+                if time.monotonic() > deadline:
+                    self.stop_arms()
+                    raise FoldAborted(f'the controller was not done {self.params["execution_margin"]} s '
+                                      'after the planned duration; arms stopped')
+                time.sleep(period)
 
         def destroy_node(self):
             self.action_server.destroy()
@@ -40,4 +248,6 @@ def make_node():
 
 
 def main(argv=None):
-    return run_node(make_node, NODE_NAME, PARAMETERS, argv)
+    # The action's thread blocks while a fold runs; joint states, controller
+    # status, service answers and cancel requests need threads of their own.
+    return run_node(make_node, NODE_NAME, PARAMETERS, argv, threads=4)
