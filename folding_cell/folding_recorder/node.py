@@ -51,13 +51,12 @@ def make_node():
                 self.create_timer(params['duration'], self.finish)
 
         def finish(self):
-            self.close_bag()
+            self.close_bag(self.recorder.stop())
             # Ends the spin the way a shutdown does, without invalidating the
             # context under the executor's other threads.
             self.executor.shutdown(timeout_sec=0)
 
-        def close_bag(self):
-            summary = self.recorder.stop()
+        def close_bag(self, summary):
             if summary is None:
                 return
             text = (f'{summary.path}: {summary.message_count} messages, '
@@ -69,7 +68,7 @@ def make_node():
                 print(f'[{NODE_NAME}] {text}', file=sys.stderr)
 
         def destroy_node(self):
-            self.close_bag()
+            self.close_bag(self.recorder.destroy())
             super().destroy_node()
 
     return RecorderNode()

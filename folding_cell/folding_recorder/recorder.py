@@ -6,6 +6,12 @@ graph shows a publisher for it, with the type and the offered QoS the graph
 reports, and writes every message straight into the bag. Its callbacks run in
 its own callback group, so a host on a MultiThreadedExecutor can start and stop
 it from another callback (for example around one fold of an action).
+
+Subscriptions outlive a bag: the next :meth:`FoldRecorder.start` records from
+its first message instead of waiting for discovery and matching again, and
+no entity is destroyed under a spinning executor (rclpy 7.1 can trip over a
+subscription's event handlers destroyed while another thread builds its wait
+set). :meth:`FoldRecorder.destroy` drops them once the executor has stopped.
 """
 
 import datetime
@@ -66,12 +72,14 @@ class FoldRecorder:
             raise BagError('no topics to record')
         self._chunk_size = chunk_size
         self._queue_depth = queue_depth
-        self._discovery_period = discovery_period
         self._group = callback_group or MutuallyExclusiveCallbackGroup()
         self._lock = threading.Lock()
         self._writer = None
         self._subscriptions = {}
-        self._timer = None
+        self._channels = {}
+        self._timer = node.create_timer(discovery_period, self._discover,
+                                        callback_group=self._group)
+        self._timer.cancel()
 
     @property
     def recording(self):
@@ -88,24 +96,25 @@ class FoldRecorder:
             if self._writer is not None:
                 raise BagError(f'already recording to {self._writer.path}')
             self._writer = BagWriter(path, self._chunk_size, custom_data)
+            self._channels = {}
         self._discover()
-        with self._lock:
-            if self._writer is not None and len(self._subscriptions) < len(self.topics):
-                self._timer = self._node.create_timer(self._discovery_period, self._discover,
-                                                      callback_group=self._group)
+        self._timer.reset()
 
     def stop(self):
-        """Close the bag and drop the subscriptions; returns the bag's summary."""
+        """Close the bag; returns its summary (None when not recording)."""
+        self._timer.cancel()
         with self._lock:
             writer, self._writer = self._writer, None
-            summary = writer.close() if writer is not None else None
-            timer, self._timer = self._timer, None
-            subscriptions = list(self._subscriptions.values())
-            self._subscriptions.clear()
-        if timer is not None:
-            self._node.destroy_timer(timer)
-        for subscription in subscriptions:
+            self._channels = {}
+            return writer.close() if writer is not None else None
+
+    def destroy(self):
+        """Close the bag and drop timer and subscriptions (executor no longer spinning)."""
+        summary = self.stop()
+        self._node.destroy_timer(self._timer)
+        for subscription in self._subscriptions.values():
             self._node.destroy_subscription(subscription)
+        self._subscriptions.clear()
         return summary
 
     def _discover(self):
@@ -113,27 +122,30 @@ class FoldRecorder:
             if self._writer is None:
                 return
             for topic in self.topics:
-                if topic not in self._subscriptions:
-                    publishers = self._node.get_publishers_info_by_topic(topic)
-                    if publishers:
-                        self._subscribe(topic, publishers)
-            if self._timer is not None and len(self._subscriptions) == len(self.topics):
+                if topic in self._channels:
+                    continue
+                publishers = self._node.get_publishers_info_by_topic(topic)
+                if publishers:
+                    self._add_channel(topic, publishers)
+            if len(self._channels) == len(self.topics):
                 self._timer.cancel()
 
-    def _subscribe(self, topic, publishers):
+    def _add_channel(self, topic, publishers):
         type_name = publishers[0].topic_type
         offered = [p.qos_profile for p in publishers]
-        channel_id = self._writer.add_topic(topic, type_name, profiles_to_yaml(offered),
-                                            str(publishers[0].topic_type_hash or ''))
-        self._subscriptions[topic] = self._node.create_subscription(
-            message_class(type_name), topic, functools.partial(self._on_message, channel_id),
-            subscription_profile(offered, self._queue_depth), callback_group=self._group,
-            raw=True)
+        self._channels[topic] = self._writer.add_topic(
+            topic, type_name, profiles_to_yaml(offered), str(publishers[0].topic_type_hash or ''))
+        if topic not in self._subscriptions:
+            self._subscriptions[topic] = self._node.create_subscription(
+                message_class(type_name), topic, functools.partial(self._on_message, topic),
+                subscription_profile(offered, self._queue_depth), callback_group=self._group,
+                raw=True)
 
-    def _on_message(self, channel_id, data, info):
+    def _on_message(self, topic, data, info):
         # The middleware's reception time does not include executor latency,
         # which keeps replay timing close to what the publishers did.
         received = info.get('received_timestamp') or self._node.get_clock().now().nanoseconds
         with self._lock:
-            if self._writer is not None:
-                self._writer.write(channel_id, data, received, info.get('source_timestamp') or 0)
+            channel = self._channels.get(topic)
+            if channel is not None:
+                self._writer.write(channel, data, received, info.get('source_timestamp') or 0)
