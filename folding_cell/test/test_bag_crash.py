@@ -22,7 +22,7 @@ from folding_recorder.mcap_bag import read_bag
 
 pytestmark = pytest.mark.ros
 
-from test_bag_roundtrip import PROCESS_TIMEOUT, cli, source
+from test_bag_roundtrip import PROCESS_TIMEOUT, cli, reaped, source  # noqa: F401 (fixture)
 
 MAGIC = b'\x89MCAP0\r\n'
 CHUNKS_BEFORE_KILL = 4
@@ -71,8 +71,6 @@ def test_sigkill_keeps_every_complete_chunk(tmp_path):
     finally:
         publisher.kill()
         published, _ = publisher.communicate(timeout=PROCESS_TIMEOUT)
-        if recorder.poll() is None:
-            recorder.kill()
     last_published = int(published.split()[-1])
     data = path.read_bytes()
     assert recorder.returncode == -signal.SIGKILL

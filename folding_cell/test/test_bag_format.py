@@ -6,8 +6,6 @@ bag writer, as the recorder does with the bytes it receives.
 """
 
 import math
-import os
-import subprocess
 
 import pytest
 import yaml
@@ -20,14 +18,13 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from visualization_msgs.msg import Marker
 
+from folding_cli.main import main as cli_main
 from folding_interfaces.msg import FoldOutcome, FoldTrajectory, MaterialEstimate
 from folding_recorder.mcap_bag import BagWriter, read_bag
 from folding_recorder.message_definition import SEPARATOR, full_definition
 from folding_recorder.qos_yaml import profiles_from_yaml, profiles_to_yaml, replay_profile
 from folding_recorder.report import NOT_RECORDED, fold_report
 
-ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-CLI = os.path.join(ROOT, 'folding-cell')
 T0 = 1_700_000_000_000_000_000
 JOINTS = ['r1_shoulder_pan_joint', 'r1_elbow_joint']
 OFFSET = 0.004  # [rad] the measured joints lag the command by this much
@@ -194,12 +191,10 @@ def test_report_says_not_recorded_for_missing_topics(tmp_path):
         assert report[key] == NOT_RECORDED
 
 
-def test_cli_report_writes_a_png(fold_bag, tmp_path):
+def test_cli_report_writes_a_png(fold_bag, tmp_path, capsys):
     png = tmp_path / 'fold.png'
-    result = subprocess.run([CLI, 'bag', 'report', str(fold_bag), '--png', str(png)],
-                            capture_output=True, text=True, timeout=60)
-    assert result.returncode == 0, result.stderr
-    assert 'backward_a' in result.stdout
+    assert cli_main(['bag', 'report', str(fold_bag), '--png', str(png)]) == 0
+    assert 'backward_a' in capsys.readouterr().out
     assert png.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
 
 
@@ -208,9 +203,9 @@ def test_cli_report_writes_a_png(fold_bag, tmp_path):
     (('bag', 'info', __file__), 'is not an MCAP file'),
     (('play', '{bag}', '--topics', '/no_such_topic'), 'has no topic /no_such_topic'),
 ])
-def test_bad_input_gets_one_line(fold_bag, args, message):
-    args = [a.format(bag=fold_bag) for a in args]
-    result = subprocess.run([CLI, *args], capture_output=True, text=True, timeout=60)
-    assert result.returncode == 1
-    assert result.stderr.strip().count('\n') == 0
-    assert message in result.stderr
+def test_bad_input_gets_one_line(fold_bag, args, message, capsys):
+    status = cli_main([a.format(bag=fold_bag) for a in args])
+    err = capsys.readouterr().err
+    assert status == 1
+    assert err.strip().count('\n') == 0
+    assert message in err

@@ -7,7 +7,6 @@ ones, and the replayed schedule the recorded one divided by the rate, within a
 tolerance read from the two bags' receive times.
 """
 
-import os
 import signal
 import subprocess
 import sys
@@ -54,14 +53,33 @@ pub.wait_for_all_acked(Duration(seconds=10))
 PROCESS_TIMEOUT = 60
 
 
-def cli(*args, **kwargs):
-    return subprocess.Popen([sys.executable, '-m', 'folding_cli', *args],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kwargs)
+SPAWNED = []
+
+
+def spawn(command, **kwargs):
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                               text=True, **kwargs)
+    SPAWNED.append(process)
+    return process
+
+
+@pytest.fixture(autouse=True)
+def reaped():
+    """Kill what a failed test left running, so it cannot record into the next one."""
+    yield
+    while SPAWNED:
+        process = SPAWNED.pop()
+        if process.poll() is None:
+            process.kill()
+            process.communicate()
+
+
+def cli(*args):
+    return spawn([sys.executable, '-m', 'folding_cli', *args])
 
 
 def source(count, period=PERIOD):
-    return subprocess.Popen([sys.executable, '-c', SOURCE, str(count), str(period)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    return spawn([sys.executable, '-c', SOURCE, str(count), str(period)])
 
 
 def stop(process):
