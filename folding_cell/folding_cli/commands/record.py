@@ -1,21 +1,13 @@
 """``folding-cell record``: record topics of the cell into a rosbag2-compatible MCAP file."""
 
-import os
-
-import yaml
-
-from folding_cli.bringup import config_dir
 from folding_recorder import node
+from folding_recorder.config import config_path, load_recorder_config
 from folding_recorder.mcap_bag import read_bag
 from folding_recorder.recorder import default_bag_path
 
 
-def _config_path():
-    return os.path.join(config_dir(), 'recorder.yaml')
-
-
 def _ros_args(args, output):
-    argv = [node.NODE_NAME, '--ros-args', '--params-file', _config_path(),
+    argv = [node.NODE_NAME, '--ros-args', '--params-file', config_path(),
             '-p', f'output:={output}']
     if args.topics:
         argv += ['-p', f'topics:=[{",".join(args.topics)}]']
@@ -27,9 +19,7 @@ def _ros_args(args, output):
 def run(args):
     output = args.output
     if output is None:
-        with open(_config_path(), encoding='utf-8') as stream:
-            params = yaml.safe_load(stream)[node.NODE_NAME]['ros__parameters']
-        output = default_bag_path(params['output_dir'], 'recording')
+        output = default_bag_path(load_recorder_config()['output_dir'], 'recording')
     status = node.main(_ros_args(args, output))
     if status != 0:
         return status

@@ -1,0 +1,64 @@
+"""One bag per fold: FoldRecorder inside a host node, started and stopped from
+another thread while the host's MultiThreadedExecutor spins (as the executor's
+action callback does around each fold)."""
+
+import threading
+
+import pytest
+
+from folding_recorder.mcap_bag import read_bag
+
+pytestmark = pytest.mark.ros
+
+
+def test_consecutive_bags_from_one_host_node(tmp_path):
+    import rclpy
+    from rclpy.executors import MultiThreadedExecutor
+    from sensor_msgs.msg import JointState
+
+    from folding_recorder.recorder import FoldRecorder
+
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    host = rclpy.create_node('fold_host', context=context)
+    source = rclpy.create_node('fold_source', context=context)
+    publisher = source.create_publisher(JointState, '/joint_states', 10)
+    counter = iter(range(10**6))
+    source.create_timer(0.02, lambda: publisher.publish(JointState(position=[float(next(counter))])))
+    executor = MultiThreadedExecutor(num_threads=3, context=context)
+    executor.add_node(host)
+    executor.add_node(source)
+    spinner = threading.Thread(target=executor.spin, daemon=True)
+    spinner.start()
+    recorder = FoldRecorder(host, topics=['/joint_states', '/folding_planner/plan_result'],
+                            chunk_size=1024, discovery_period=0.05)
+    pause = threading.Event()
+    summaries = []
+    try:
+        for fold in range(2):
+            recorder.start(str(tmp_path / f'fold_{fold}.mcap'), custom_data={'fold': fold})
+            for _ in range(200):
+                if '/joint_states' in recorder.subscribed_topics:
+                    break
+                pause.wait(0.05)
+            pause.wait(1.0)
+            summaries.append(recorder.stop())
+        subscribed = recorder.subscribed_topics
+    finally:
+        executor.shutdown()
+        recorder.destroy()
+        host.destroy_node()
+        source.destroy_node()
+        rclpy.shutdown(context=context)
+
+    assert subscribed == ('/joint_states',)
+    bags = [read_bag(summary.path) for summary in summaries]
+    counters = [[msg.position[0] for _, msg in bag.decoded('/joint_states')] for bag in bags]
+    for fold, (bag, values) in enumerate(zip(bags, counters)):
+        assert not bag.truncated
+        assert bag.metadata['custom_data'] == {'fold': str(fold)}
+        assert len(values) == bag.metadata['message_count'] > 0
+        assert values == [values[0] + k for k in range(len(values))]
+    assert counters[1][0] > counters[0][-1]
+    # The topic with no publisher is in neither bag: no channel without a type.
+    assert all(set(bag.topics) == {'/joint_states'} for bag in bags)
