@@ -81,6 +81,9 @@ timing:
   rotation_length: 0.1
   # Spacing of the published trajectory points [s].
   sample_period: 0.02
+  # Path samples per timing segment: each segment gets its own bounds on the
+  # path parameter, so a sharp turn slows only its own part of the fold.
+  segment_samples: 20
 
 ik:
   tolerance: 1.0e-7          # norm of the 6D pose error (log of SE3), m and rad

@@ -87,7 +87,7 @@ def time_fold_motion(cell, config, path, joints, q_current):
     timing = config['timing']
     q = joints.joint_path.q
     fold = time_fold_path(q, path.x, path.y, path.theta, limits, timing['grasp_speed_max'],
-                          timing['rotation_length'], timing['sample_period'])
+                          timing['rotation_length'], timing['sample_period'], timing['segment_samples'])
     approach = time_joint_motion(q_current, q[0], limits, timing['sample_period'])
     return FoldMotion(
         grasps=joints.grasps, joint_path=joints.joint_path, fold=fold,

@@ -99,7 +99,7 @@ class TimedTrajectory:
 @dataclass(frozen=True)
 class TimedPath(TimedTrajectory):
     """A timed fold: also the path parameter ``s(t)``, the spline ``q(s)`` and
-    the bounds the profile was planned with."""
+    the bounds each segment's profile was planned with."""
 
     s: np.ndarray
     spline: CubicSpline
@@ -112,13 +112,13 @@ def path_parameter(x, y, theta, rotation_length):
     return np.concatenate(([0.0], np.cumsum(steps)))
 
 
-def piecewise_derivative_bounds(spline):
-    """Largest ``|f'|, |f''|, |f'''|`` of a cubic spline per output column, exactly.
+def piece_derivative_bounds(spline):
+    """Largest ``|f'|, |f''|, |f'''|`` of a cubic spline on each piece, exactly.
 
     On a piece ``f(h) = c0 h^3 + c1 h^2 + c2 h + c3``, ``h in [0, dh]``: ``f''`` is
     linear (extremes at the ends), ``f'''= 6 c0`` constant, and ``f'`` quadratic,
     so its extremes are at the ends or at ``h* = -c1 / (3 c0)`` inside the piece.
-    Returns three arrays shaped like one spline value.
+    Returns three arrays, one row per piece, one column per output.
     """
     c0, c1, c2, _ = spline.c
     dh = np.diff(spline.x).reshape((-1,) + (1,) * (c0.ndim - 1))
@@ -127,27 +127,27 @@ def piecewise_derivative_bounds(spline):
         vertex = np.where(c0 != 0.0, -c1 / (3 * c0), 0.0)
     inside = (vertex > 0.0) & (vertex < dh)
     first_vertex = np.where(inside, 3 * c0 * vertex ** 2 + 2 * c1 * vertex + c2, 0.0)
-    first = np.max(np.abs(np.stack((c2, first_end, first_vertex))), axis=(0, 1))
-    second = np.max(np.abs(np.stack((2 * c1, 6 * c0 * dh + 2 * c1))), axis=(0, 1))
-    third = np.max(np.abs(6 * c0), axis=0)
-    return first, second, third
+    first = np.max(np.abs(np.stack((c2, first_end, first_vertex))), axis=0)
+    second = np.max(np.abs(np.stack((2 * c1, 6 * c0 * dh + 2 * c1))), axis=0)
+    return first, second, np.abs(6 * c0)
 
 
-def largest_speed(spline):
-    """Largest ``|p'(s)|`` of a vector-valued cubic spline, exactly.
+def piece_speeds(spline):
+    """Largest ``|p'(s)|`` of a vector-valued cubic spline on each piece, exactly.
 
     On a piece ``p'(h) = P h^2 + Q h + R``; ``|p'|^2`` is a quartic in ``h``
     whose extremes are at the piece's ends or at the real roots in the piece of
     ``4 P.P h^3 + 6 P.Q h^2 + 2 (Q.Q + 2 P.R) h + 2 Q.R``.
     """
     derivative = spline.derivative()
-    candidates = list(spline.x)
+    speeds = []
     for piece, dh in enumerate(np.diff(spline.x)):
         p, q, r = derivative.c[:, piece]
         roots = np.roots([4 * p @ p, 6 * p @ q, 2 * (q @ q + 2 * p @ r), 2 * q @ r])
         real = roots[np.abs(roots.imag) < 1e-12].real
-        candidates.extend(spline.x[piece] + real[(real > 0.0) & (real < dh)])
-    return float(np.max(np.linalg.norm(derivative(np.array(candidates)), axis=1)))
+        h = np.concatenate(([0.0, dh], real[(real > 0.0) & (real < dh)]))
+        speeds.append(np.max(np.linalg.norm(np.outer(h ** 2, p) + np.outer(h, q) + r, axis=1)))
+    return np.array(speeds)
 
 
 def path_bounds(d1, d2, d3, limits, grasp_speed_bound):
@@ -172,14 +172,60 @@ def distinct_samples(s):
     return np.concatenate(([True], np.diff(s) > _SAME_SAMPLE))
 
 
-def plan_path_profile(length, bounds):
-    """Ruckig's jerk-limited motion of ``s`` from rest at 0 to rest at ``length``."""
+def velocity_change_distance(v_from, v_to, bounds):
+    """Shortest path length over which ``sd`` can change from ``v_from`` to
+    ``v_to``, from and to zero ``sdd``.
+
+    With ``dv = |v_to - v_from|``, the jerk-limited change takes
+    ``T = dv / A + A / Jk`` if ``dv >= A^2 / Jk`` (it reaches ``A``), else
+    ``T = 2 sqrt(dv / Jk)``; the profile is symmetric, so the distance is
+    ``T (v_from + v_to) / 2``.
+    """
+    dv = abs(v_to - v_from)
+    a, j = bounds.acceleration, bounds.jerk
+    duration = dv / a + a / j if dv >= a * a / j else 2.0 * math.sqrt(dv / j)
+    return 0.5 * duration * (v_from + v_to)
+
+
+def reachable_velocity(v_from, length, bounds, cap):
+    """The largest ``sd <= cap`` reachable by speeding up from ``v_from`` within
+    ``length`` (bisection: the distance grows with the target velocity). A cap
+    below ``v_from`` is braking, checked by the pass in the other direction."""
+    if cap <= v_from or velocity_change_distance(v_from, cap, bounds) <= length:
+        return cap
+    low, high = v_from, cap
+    for _ in range(60):
+        middle = 0.5 * (low + high)
+        if velocity_change_distance(v_from, middle, bounds) <= length:
+            low = middle
+        else:
+            high = middle
+    return low
+
+
+def junction_velocities(lengths, bounds):
+    """Path velocity where segments meet: at rest at both ends, no faster than
+    either neighbour's ``V``, and reachable from both sides (a forward pass
+    limits speeding up, a backward pass braking)."""
+    count = len(lengths)
+    velocity = np.array([0.0] + [min(bounds[k - 1].velocity, bounds[k].velocity)
+                                 for k in range(1, count)] + [0.0])
+    for k in range(1, count):
+        velocity[k] = reachable_velocity(velocity[k - 1], lengths[k - 1], bounds[k - 1], velocity[k])
+    for k in range(count - 1, 0, -1):
+        velocity[k] = reachable_velocity(velocity[k + 1], lengths[k], bounds[k], velocity[k])
+    return velocity
+
+
+def plan_segment_profile(start, end, v_start, v_end, bounds):
+    """Ruckig's jerk-limited motion of ``s`` from ``(start, v_start)`` to
+    ``(end, v_end)``, at zero ``sdd`` at both ends."""
     parameters = InputParameter(1)
-    parameters.current_position = [0.0]
-    parameters.current_velocity = [0.0]
+    parameters.current_position = [start]
+    parameters.current_velocity = [v_start]
     parameters.current_acceleration = [0.0]
-    parameters.target_position = [length]
-    parameters.target_velocity = [0.0]
+    parameters.target_position = [end]
+    parameters.target_velocity = [v_end]
     parameters.target_acceleration = [0.0]
     parameters.max_velocity = [bounds.velocity]
     parameters.max_acceleration = [bounds.acceleration]
@@ -187,7 +233,8 @@ def plan_path_profile(length, bounds):
     profile = Trajectory(1)
     result = Ruckig(1).calculate(parameters, profile)
     if result not in (Result.Working, Result.Finished):
-        raise TimingError(f'Ruckig found no profile along the fold path ({result}; bounds {bounds})')
+        raise TimingError(f'Ruckig found no profile along the fold path from s = {start:.4f} m '
+                          f'({result}; bounds {bounds})')
     return profile
 
 
@@ -197,15 +244,30 @@ def sample_times(duration, sample_period):
     return np.append(times, duration) if duration - times[-1] > 1e-9 else times
 
 
-def time_fold_path(q, x, y, theta, limits, grasp_speed_max, rotation_length, sample_period):
+def sample_profiles(profiles, times):
+    """``(s, sd, sdd)`` at ``times`` of Ruckig profiles run one after another."""
+    offsets = np.concatenate(([0.0], np.cumsum([profile.duration for profile in profiles])))
+    states = []
+    for t in times:
+        k = min(int(np.searchsorted(offsets, t, side='right')) - 1, len(profiles) - 1)
+        states.append([value[0] for value in profiles[k].at_time(t - offsets[k])])
+    return np.array(states)
+
+
+def time_fold_path(q, x, y, theta, limits, grasp_speed_max, rotation_length, sample_period,
+                   segment_samples):
     """Time the joint path ``q`` (one row per fold sample ``(x, y, theta)``).
 
-    Returns a :class:`TimedPath` sampled every ``sample_period`` seconds whose
-    joints follow ``q(s)`` (module docstring) and meet ``limits``, with the
-    grasped edge no faster than ``grasp_speed_max`` [m/s].
+    The path is cut into segments of ``segment_samples`` samples, each with its
+    own bounds ``V, A, Jk`` (module docstring) from the spline pieces it
+    contains, so a sharp turn slows only its own segment. Consecutive Ruckig
+    profiles meet at the :func:`junction_velocities` with zero ``sdd``, so
+    ``s, sd, sdd`` are continuous. Returns a :class:`TimedPath` sampled every
+    ``sample_period`` seconds whose joints follow ``q(s)`` and meet ``limits``,
+    with the grasped edge no faster than ``grasp_speed_max`` [m/s].
     """
     for name, value in (('grasp_speed_max', grasp_speed_max), ('rotation_length', rotation_length),
-                        ('sample_period', sample_period)):
+                        ('sample_period', sample_period), ('segment_samples', segment_samples)):
         if not (math.isfinite(value) and value > 0.0):
             raise InvalidInputError(f'timing: {name} must be positive, got {value}')
     s = path_parameter(x, y, theta, rotation_length)
@@ -214,12 +276,19 @@ def time_fold_path(q, x, y, theta, limits, grasp_speed_max, rotation_length, sam
         raise InvalidInputError('timing: the fold path does not move')
     s = s[keep]
     spline = CubicSpline(s, np.asarray(q, dtype=float)[keep])
-    d1, d2, d3 = piecewise_derivative_bounds(spline)
-    edge_rate = largest_speed(CubicSpline(s, np.column_stack((x, y))[keep]))
-    bounds = path_bounds(d1, d2, d3, limits, grasp_speed_max / edge_rate)
-    profile = plan_path_profile(float(s[-1]), bounds)
-    times = sample_times(profile.duration, sample_period)
-    states = np.array([[value[0] for value in profile.at_time(t)] for t in times])
+    d1, d2, d3 = piece_derivative_bounds(spline)
+    edge_rates = piece_speeds(CubicSpline(s, np.column_stack((x, y))[keep]))
+    cuts = np.unique(np.append(np.arange(0, len(s) - 1, int(segment_samples)), len(s) - 1))
+    bounds = tuple(path_bounds(d1[a:b].max(axis=0), d2[a:b].max(axis=0), d3[a:b].max(axis=0), limits,
+                               grasp_speed_max / edge_rates[a:b].max())
+                   for a, b in zip(cuts[:-1], cuts[1:]))
+    velocity = junction_velocities(np.diff(s[cuts]), bounds)
+    profiles = [plan_segment_profile(s[a], s[b], velocity[k], velocity[k + 1], bounds[k])
+                for k, (a, b) in enumerate(zip(cuts[:-1], cuts[1:]))]
+    times = sample_times(sum(profile.duration for profile in profiles), sample_period)
+    states = sample_profiles(profiles, times)
+    if np.any(np.diff(states[:, 0]) < -1e-12):
+        raise TimingError('the Ruckig profile of the fold runs backwards along the path')
     position = np.clip(states[:, 0], 0.0, s[-1])
     rate, acceleration = states[:, 1:2], states[:, 2:3]
     slope, curvature = spline(position, 1), spline(position, 2)

@@ -1,5 +1,7 @@
 """Ruckig time parametrisation along the fold path (folding_executor.timing)."""
 
+import math
+
 import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
@@ -8,7 +10,8 @@ from folding_executor.cell import build_cell, grasp_poses_of, load_cell_config
 from folding_executor.ik import IKSettings, solve_fold_ik
 from folding_executor.placement import StripPlacement, assign_grasps, grasp_poses
 from folding_executor.timing import (
-    JointLimits, append_trajectory, path_bounds, time_fold_path, time_joint_motion)
+    JointLimits, PathBounds, append_trajectory, junction_velocities, path_bounds, plan_segment_profile,
+    time_fold_path, time_joint_motion, velocity_change_distance)
 from folding_planner.errors import InvalidInputError
 from test_ik import circular_fold_path
 
@@ -44,7 +47,7 @@ def fold(request, cell, config, limits):
     joint_path = solve_fold_ik(cell, poses, IKSettings.from_config(config['ik']))
     timing = config['timing']
     timed = time_fold_path(joint_path.q, *path, limits, timing['grasp_speed_max'],
-                           timing['rotation_length'], CHECK_PERIOD)
+                           timing['rotation_length'], CHECK_PERIOD, timing['segment_samples'])
     return poses, joint_path, timed
 
 
@@ -111,21 +114,21 @@ def test_repeated_sample_is_merged(config, limits):
     x, y, theta = circular_fold_path(1.0, 20)
     q = np.column_stack([np.linspace(0.0, 0.3, 20)] * 12)
     doubled = [np.insert(a, 10, a[10]) for a in (x, y, theta)]
-    timed = time_fold_path(np.insert(q, 10, q[10], axis=0), *doubled, limits, 0.1, 0.1, 0.02)
-    reference = time_fold_path(q, x, y, theta, limits, 0.1, 0.1, 0.02)
+    timed = time_fold_path(np.insert(q, 10, q[10], axis=0), *doubled, limits, 0.1, 0.1, 0.02, 5)
+    reference = time_fold_path(q, x, y, theta, limits, 0.1, 0.1, 0.02, 5)
     np.testing.assert_allclose(timed.q, reference.q)
 
 
 def test_path_that_does_not_move_is_refused(limits):
     with pytest.raises(InvalidInputError, match='does not move'):
-        time_fold_path(np.zeros((3, 12)), [0.1] * 3, [0.0] * 3, [3.0] * 3, limits, 0.1, 0.1, 0.02)
+        time_fold_path(np.zeros((3, 12)), [0.1] * 3, [0.0] * 3, [3.0] * 3, limits, 0.1, 0.1, 0.02, 5)
 
 
 @pytest.mark.parametrize('speed', [0.0, -0.1, float('nan')])
 def test_bad_speed_cap_is_refused(limits, speed):
     x, y, theta = circular_fold_path(1.0, 10)
     with pytest.raises(InvalidInputError, match='grasp_speed_max must be positive'):
-        time_fold_path(np.zeros((10, 12)), x, y, theta, limits, speed, 0.1, 0.02)
+        time_fold_path(np.zeros((10, 12)), x, y, theta, limits, speed, 0.1, 0.02, 5)
 
 
 def test_limits_config_without_a_joint_is_refused(config, cell):
@@ -171,3 +174,44 @@ def test_path_bounds_satisfy_the_chain_rule_inequalities(d, v, a, j, grasp):
     assert np.all(d1 * V <= v * (1 + 1e-12))
     assert np.all(d2 * V ** 2 + d1 * A <= a * (1 + 1e-12))
     assert np.all(d3 * V ** 3 + 3 * d2 * V * A + d1 * J <= j * (1 + 1e-12))
+
+
+@settings(max_examples=100, deadline=None)
+@given(segments=st.lists(st.tuples(st.floats(1e-3, 1.0), st.floats(1e-3, 1.0), st.floats(1e-2, 10),
+                                   st.floats(1e-1, 100)), min_size=1, max_size=6))
+def test_junction_velocities_are_reachable_between_neighbours(segments):
+    lengths = [length for length, *_ in segments]
+    bounds = [PathBounds(v, a, j) for _, v, a, j in segments]
+    velocity = junction_velocities(lengths, bounds)
+    assert velocity[0] == 0.0 and velocity[-1] == 0.0
+    for k, (length, bound) in enumerate(zip(lengths, bounds)):
+        assert velocity[k] <= bound.velocity and velocity[k + 1] <= bound.velocity
+        assert velocity_change_distance(velocity[k], velocity[k + 1], bound) <= length * (1 + 1e-9)
+
+
+@pytest.mark.parametrize('v_from, v_to', [(0.0, 0.1), (0.08, 0.01), (0.05, 0.052)])
+def test_velocity_change_distance_is_what_ruckig_needs(v_from, v_to):
+    # Over exactly that distance the time-optimal profile is the bare velocity
+    # change, whose duration the same formula gives.
+    bounds = PathBounds(0.2, 0.5, 4.0)
+    distance = velocity_change_distance(v_from, v_to, bounds)
+    profile = plan_segment_profile(0.0, distance, v_from, v_to, bounds)
+    assert profile.duration == pytest.approx(2 * distance / (v_from + v_to), rel=1e-6)
+
+
+def test_sharp_turn_slows_only_its_own_segment(cell, config, limits):
+    # Like a BVP path's lift-off: the edge first turns almost in place, then
+    # follows the circle. Bounds per segment beat one bound for the whole path.
+    turn = 20
+    x, y, theta = circular_fold_path(1.0, 150)
+    theta = theta.copy()
+    theta[:turn] = np.linspace(math.pi + 0.6, theta[turn], turn, endpoint=False)
+    placement = StripPlacement(**config['default_placement'])
+    grasps = assign_grasps(placement, cell, 0.3, 'r1')
+    q = solve_fold_ik(cell, grasp_poses(placement, grasps, cell.world_from_table, x, y, theta),
+                      IKSettings.from_config(config['ik'])).q
+    segmented = time_fold_path(q, x, y, theta, limits, 0.1, 0.1, 0.02, 20)
+    single = time_fold_path(q, x, y, theta, limits, 0.1, 0.1, 0.02, 150)
+    assert len(single.bounds) == 1 and len(segmented.bounds) > 1
+    assert segmented.duration < single.duration
+    assert np.all(np.abs(segmented.qdd) <= limits.acceleration * (1 + 1e-9))
