@@ -1,8 +1,10 @@
 """Executor core: grasp poses, IK and Ruckig timing of one fold path.
 
-The path is the circular baseline (rigid half hinged at the fold line) at the
-planner's resolution, 200 samples of a 1 m strip; the issue's budget for one
-fold is 2 s.
+Two paths: the circular baseline (rigid half hinged at the fold line), 200
+samples of a 1 m strip, for one arm and for two; and the planner's BVP path of
+the "firm" category (eta_t = 1e5, Table 1) read from the trajectory library, as
+the executor gets it for a fold from a cached trajectory. The issue's budget
+for planning, IK and timing of one fold is 2 s.
 """
 
 import functools
@@ -14,6 +16,7 @@ from folding_cli.bench import BenchCase
 
 SAMPLES = 200
 TARGET_S = 2.0
+FIRM_ETA_T = 1.0e5
 
 
 def circular_fold_path(length, samples):
@@ -49,7 +52,28 @@ def fold_motion(placement):
                                ik_settings)
     timing = config['timing']
     return time_fold_path(joint_path.q, *path, limits, timing['grasp_speed_max'],
-                          timing['rotation_length'], timing['sample_period'])
+                          timing['rotation_length'], timing['sample_period'], timing['segment_samples'])
+
+
+def library_trajectory():
+    """The firm category's BVP path for the default strip (planned and stored
+    on first use)."""
+    from folding_planner.library import TrajectoryLibrary
+
+    config = _cell()[0]
+    return TrajectoryLibrary.default().plan(FIRM_ETA_T, config['default_placement']['length'], 'bvp')[0]
+
+
+def cached_bvp_fold():
+    """Library look-up of the planned path, then the executor's IK and timing."""
+    from folding_executor.execution import plan_fold_motion, validate_fold_trajectory
+    from folding_executor.placement import StripPlacement
+
+    config, cell, _, _ = _cell()
+    placement = StripPlacement(**config['default_placement'])
+    trajectory = library_trajectory()
+    path = validate_fold_trajectory(trajectory.x, trajectory.y, trajectory.theta, trajectory.phase)
+    return plan_fold_motion(cell, config, placement, path, cell.home)
 
 
 def cases():
@@ -64,4 +88,7 @@ def cases():
                   run=lambda: fold_motion(default_strip()), setup=_cell, target_s=TARGET_S),
         BenchCase(f'execution: 0.6 m sheet, two arms, {SAMPLES} samples',
                   run=lambda: fold_motion(wide), setup=_cell, target_s=TARGET_S),
+        # The setup fills the library once (a new BVP plan is not what is timed).
+        BenchCase('execution: cached BVP path, plan + IK + timing', run=cached_bvp_fold,
+                  setup=library_trajectory, target_s=TARGET_S),
     ]
