@@ -117,10 +117,11 @@ def distance_to_polyline(point, vertices):
 class FoldMonitor:
     """Deviation, phase and progress of the executed fold from joint states."""
 
-    def __init__(self, cell, motion):
+    def __init__(self, cell, motion, window=50):
         self.cell = cell
         self.motion = motion
         self.data = cell.model.createData()
+        self.window = window
         self.index = 0
         self.max_deviation = 0.0
 
@@ -133,17 +134,16 @@ class FoldMonitor:
     def update(self, q):
         """Take one measured configuration; return ``(phase, progress, deviation)``.
 
-        The trajectory sample the arms are at is tracked forward from the last
-        one (the nearest in joint space), so the monitor never runs backwards.
-        During the approach the phase is ``"approach"`` and no deviation is
-        counted: the approach is not part of the fold path.
+        The trajectory sample the arms are at is the nearest in joint space
+        among the ``window`` samples from the last one on, so the monitor never
+        runs backwards and steps over samples where the arms rest. During the
+        approach the phase is ``"approach"`` and no deviation is counted: the
+        approach is not part of the fold path.
         """
         trajectory = self.motion.trajectory
         q = np.asarray(q, dtype=float)
-        while (self.index + 1 < len(trajectory.time)
-               and np.linalg.norm(trajectory.q[self.index + 1] - q)
-               <= np.linalg.norm(trajectory.q[self.index] - q)):
-            self.index += 1
+        ahead = trajectory.q[self.index:self.index + self.window + 1]
+        self.index += int(np.argmin(np.linalg.norm(ahead - q, axis=1)))
         time = trajectory.time[self.index]
         progress = time / trajectory.duration
         fold_time = time - self.motion.approach_duration

@@ -44,9 +44,13 @@ def test_trajectory_starts_at_the_current_posture_and_ends_folded(cell, motion):
 
 
 def test_monitor_follows_the_planned_motion_through_its_phases(cell, motion):
+    # Joint states as the executor sees them: at its monitor rate (20 Hz), the
+    # controller's interpolation between the published points.
     monitor = FoldMonitor(cell, motion)
+    trajectory = motion.trajectory
     phases, progress = [], []
-    for q in motion.trajectory.q[::5]:
+    for t in np.arange(0.0, trajectory.duration, 0.05):
+        q = np.array([np.interp(t, trajectory.time, joint) for joint in trajectory.q.T])
         phase, fraction, deviation = monitor.update(q)
         phases.append(phase)
         progress.append(fraction)
