@@ -19,7 +19,6 @@ def run(args):
     from rclpy.signals import SignalHandlerOptions
 
     from folding_cli.bringup import CellProcesses
-    from folding_cli.cell_graph import wait_for_cell
     from folding_cli.fold_client import FoldClientError, format_report, send_fold
 
     strip = strip_from_args(args)
@@ -36,7 +35,7 @@ def run(args):
             rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
             probe = rclpy.create_node('demo_probe')
             try:
-                missing = wait_for_cell(probe, timeout=args.ready_timeout)
+                missing = _wait_until_up(cell, probe, args.ready_timeout, log_path)
             finally:
                 probe.destroy_node()
                 rclpy.try_shutdown()
@@ -53,6 +52,25 @@ def run(args):
     args.human = format_report
     args.exit_code = 0 if result['success'] else 1
     return result
+
+
+def _wait_until_up(cell, probe, timeout, log_path):
+    """Wait for the cell's interface; a node that exits ends the wait at once."""
+    from folding_cli.cell_graph import wait_for_cell
+    from folding_cli.fold_client import FoldClientError
+
+    deadline = time.monotonic() + timeout
+    while True:
+        missing = wait_for_cell(probe, timeout=1.0)
+        exited = cell.exited()
+        if exited:
+            with open(log_path, encoding='utf-8') as handle:
+                last = [line.strip() for line in handle if line.strip()][-3:]
+            raise FoldClientError(
+                'node(s) stopped during start-up: '
+                + ', '.join(f'{n} (exit {c})' for n, c in exited.items()) + '; ' + ' | '.join(last))
+        if not missing or time.monotonic() > deadline:
+            return missing
 
 
 def register(subparsers, common):
