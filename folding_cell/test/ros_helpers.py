@@ -17,3 +17,17 @@ def call(node, client, request, timeout=60.0):
 def start_nodes(*names, overrides=None):
     """Start the named nodes as separate processes (stopped by the caller)."""
     return CellProcesses(nodes=names, overrides=overrides or {}).start()
+
+
+def serve(node_name, srv_type, srv_name, probe_name):
+    """Start ``node_name`` and yield (test node, client of ``srv_name``); a
+    module fixture body. The node must stop cleanly afterwards."""
+    cell = start_nodes(node_name)
+    rclpy.init()
+    node = rclpy.create_node(probe_name)
+    client = node.create_client(srv_type, srv_name)
+    assert client.wait_for_service(timeout_sec=60.0), f'{srv_name} did not come up'
+    yield node, client
+    node.destroy_node()
+    rclpy.shutdown()
+    assert cell.stop()[node_name] == 0, f'{node_name} did not stop cleanly'

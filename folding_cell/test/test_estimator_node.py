@@ -5,26 +5,16 @@ import math
 import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
 
-from ros_helpers import call, start_nodes
+from ros_helpers import call, serve
 
 pytestmark = pytest.mark.ros
 
 
 @pytest.fixture(scope='module')
 def estimator():
-    import rclpy
     from folding_interfaces.srv import EstimateMaterial
 
-    cell = start_nodes('material_estimator')
-    rclpy.init()
-    node = rclpy.create_node('estimator_probe')
-    client = node.create_client(EstimateMaterial, '/material_estimator/estimate')
-    assert client.wait_for_service(timeout_sec=60.0)
-    yield node, client
-    node.destroy_node()
-    rclpy.shutdown()
-    codes = cell.stop()
-    assert codes['material_estimator'] == 0
+    yield from serve('material_estimator', EstimateMaterial, '/material_estimator/estimate', 'estimator_probe')
 
 
 def test_denim_is_estimated_into_its_table_1_category(estimator):

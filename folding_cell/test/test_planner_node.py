@@ -6,25 +6,16 @@ import time
 import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
 
-from ros_helpers import call, start_nodes
+from ros_helpers import call, serve
 
 pytestmark = pytest.mark.ros
 
 
 @pytest.fixture(scope='module')
 def planner():
-    import rclpy
     from folding_interfaces.srv import PlanFold
 
-    cell = start_nodes('folding_planner')
-    rclpy.init()
-    node = rclpy.create_node('planner_probe')
-    client = node.create_client(PlanFold, '/folding_planner/plan')
-    assert client.wait_for_service(timeout_sec=60.0)
-    yield node, client
-    node.destroy_node()
-    rclpy.shutdown()
-    assert cell.stop()['folding_planner'] == 0
+    yield from serve('folding_planner', PlanFold, '/folding_planner/plan', 'planner_probe')
 
 
 def plan_request(eta_t, length=1.0, method=''):
