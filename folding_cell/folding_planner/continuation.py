@@ -22,12 +22,14 @@ from folding_planner.state_solver import solve_state
 
 
 class LimitPointError(SolverError):
-    """The family of states cannot be continued past ``t`` (a fold of the branch)."""
+    """The family of states cannot be continued past ``t`` (a fold of the branch);
+    ``steps`` are the states followed up to there."""
 
-    def __init__(self, message, t, last_state, state=None, residual=None):
+    def __init__(self, message, t, last_state, steps=(), state=None, residual=None):
         super().__init__(message, state=state, residual=residual)
         self.t = t
         self.last_state = last_state
+        self.steps = list(steps)
 
 
 @dataclass
@@ -73,7 +75,7 @@ def follow(conditions, state0, t0, t1, eta, name, step=None, min_step=None, max_
                 raise LimitPointError(
                     f'{name}: continuation stalls at t = {t:.6g} (step below {min_step:.1e}); '
                     f'a limit point of the family: {exc}', t=t, last_state=current.state,
-                    state=name, residual=exc.residual) from None
+                    steps=steps, state=name, residual=exc.residual) from None
             continue
         previous = current
         steps.append(ContinuationStep(t_next, new))

@@ -59,3 +59,88 @@ def hm_eta_figure(output, length=1.0):
     ax.grid(True, which='both', alpha=0.3)
     ax.legend()
     return _save(fig, output)
+
+
+def phases_figure(output, eta_t=1e5, length=1.0):
+    """Fig. 5: strip states of the forward and backward phases, with the linear and
+    circular trajectories of the grasped edge."""
+    from folding_planner.trajectories import plan_trajectory
+
+    plt = _pyplot()
+    trajectory = plan_trajectory(eta_t, length)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), sharey=True)
+    colours = {'forward': 'tab:gray', 'backward_a': 'tab:orange', 'backward_b': 'tab:red'}
+    labels = trajectory.state_phases
+    for ax, wanted in zip(axes, (('forward',), ('backward_a', 'backward_b'))):
+        chosen = [i for i, p in enumerate(labels) if p in wanted]
+        for i in chosen[::max(1, len(chosen) // 8)]:
+            state = trajectory.states[i]
+            ax.plot(state.x, state.y, color=colours[labels[i]], lw=0.8)
+        for method, style in (('linear', 'b--'), ('circular', 'g--')):
+            base = plan_trajectory(eta_t, length, method)
+            ax.plot(base.x, base.y, style, lw=1, label=method)
+        mask = [p in wanted for p in trajectory.phase]
+        ax.plot(trajectory.x[mask], trajectory.y[mask], 'k', lw=1.5, label=f'bvp, eta_t = {eta_t:.0e}')
+        ax.set_aspect('equal')
+        ax.set_xlabel('x [m]')
+        ax.set_title(' and '.join(wanted).replace('_', ' ') + ' phase')
+    axes[0].set_ylabel('y [m]')
+    axes[0].legend(fontsize=8, loc='upper left')
+    return _save(fig, output)
+
+
+def trajectories_figure(output, etas=(1e3, 1e4, 1e5, 1e6), length=1.0):
+    """Fig. 6: grasped-edge paths for several eta_t, with the linear and circular ones."""
+    from folding_planner.trajectories import plan_trajectory
+
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for eta in etas:
+        trajectory = plan_trajectory(eta, length)
+        ax.plot(trajectory.x, trajectory.y, label=f'bvp, eta_t = {eta:.0e} 1/m$^3$')
+    for method, style in (('linear', 'k--'), ('circular', 'k:')):
+        base = plan_trajectory(1e5, length, method)
+        ax.plot(base.x, base.y, style, label=method)
+    ax.set_aspect('equal')
+    ax.set_xlabel('x [m] (grasped edge starts at 0, fixed edge at l)')
+    ax.set_ylabel('y [m]')
+    ax.set_title(f'Folding trajectories of the grasped edge, l = {length:g} m')
+    ax.legend(fontsize=8)
+    return _save(fig, output)
+
+
+def displacement_map_figure(output, result=None, csv_path=None):
+    """Fig. 8: d against eta_m per trajectory (left) and against eta_t per material (right)."""
+    plt = _pyplot()
+    if result is None:
+        from folding_planner.displacement_map import compute_map, write_csv
+        result = compute_map()
+        if csv_path is not None:
+            write_csv(result, csv_path)
+    d_mm = result.d * 1e3
+    fig, (left, right) = plt.subplots(1, 2, figsize=(12, 4.5))
+    bvp_rows = [i for i, label in enumerate(result.labels) if label not in ('linear', 'circular')]
+    for i in bvp_rows[::3]:
+        left.semilogx(result.eta_m, d_mm[i], '.-', lw=0.8, label=f'eta_t = {result.eta_t[i]:.1e}')
+    for label, marker in (('linear', 'x-'), ('circular', 'o-')):
+        i = result.labels.index(label)
+        left.semilogx(result.eta_m, d_mm[i], marker, mfc='none', lw=0.8, label=label)
+    left.set_xlabel('material eta_m [1/m$^3$]')
+    left.set_ylabel('displacement d [mm] (< 0: short of the fixed edge)')
+    left.set_title('per trajectory')
+    left.legend(fontsize=7, ncol=2)
+    eta_t = np.array([result.eta_t[i] for i in bvp_rows])
+    for j in range(0, len(result.eta_m), 3):
+        line, = right.semilogx(eta_t, d_mm[bvp_rows, j], '.-', lw=0.8,
+                               label=f'eta_m = {result.eta_m[j]:.1e}')
+        for label, marker in (('linear', 'x'), ('circular', 'o')):
+            i = result.labels.index(label)
+            right.semilogx([result.eta_m[j]], [d_mm[i, j]], marker, mfc='none', color=line.get_color())
+    right.set_xlabel('trajectory eta_t [1/m$^3$] (x: linear, o: circular, at eta_t = eta_m)')
+    right.set_title('per material')
+    right.legend(fontsize=7, ncol=2)
+    for ax in (left, right):
+        ax.axhline(0, color='k', lw=0.5)
+        ax.grid(True, which='both', alpha=0.3)
+    fig.suptitle('Simulated displacement (eq. 9), l = 1 m')
+    return _save(fig, output)

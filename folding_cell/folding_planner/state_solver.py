@@ -27,7 +27,7 @@ from scipy.linalg import LinAlgError, solve_banded
 from folding_planner import model
 from folding_planner.errors import SolverError
 
-NEWTON_TOL = 1e-8
+NEWTON_TOL = 1e-7
 NEWTON_MAX_ITER = 30
 # The contact force (7) is singular at y = 0: a Newton step may shrink the
 # height of a node by at most this factor, so no iterate ever crosses the table.

@@ -1,0 +1,31 @@
+"""``folding-cell plan``: a folding trajectory for a material and strip length."""
+
+
+def run(args):
+    from dataclasses import asdict
+
+    from folding_planner.trajectories import plan_trajectory
+
+    trajectory = plan_trajectory(args.eta_t, args.length, args.method, args.samples)
+    result = asdict(trajectory)
+    result.pop('states')
+    result.pop('state_phases')
+    return result
+
+
+def _human(result):
+    phases = result['phase']
+    counts = ', '.join(f'{p}: {phases.count(p)}' for p in dict.fromkeys(phases))
+    return (f'{result["method"]} trajectory for eta_t = {result["eta_t"]:g} 1/m^3, '
+            f'l = {result["length"]:g} m: {len(phases)} samples ({counts}); ends at '
+            f'x = {result["x"][-1]:.4f} m, y = {result["y"][-1]:.4f} m, theta = {result["theta"][-1]:.3f} rad')
+
+
+def register(subparsers, common):
+    parser = subparsers.add_parser('plan', parents=[common],
+                                   help='folding trajectory (grasped-edge poses) for eta_t and length')
+    parser.add_argument('--eta-t', type=float, required=True, help='weight-to-stiffness ratio [1/m^3]')
+    parser.add_argument('--length', type=float, default=1.0, help='strip length [m] (default 1)')
+    parser.add_argument('--method', choices=('bvp', 'linear', 'circular'), default='bvp')
+    parser.add_argument('--samples', type=int, default=None, help='number of poses (default 400)')
+    parser.set_defaults(func=run, human=_human)

@@ -1,0 +1,214 @@
+"""Fold simulation (paper Sect. 4.1, eq. 9): a material follows a given trajectory.
+
+The grasped edge is clamped to the trajectory's pose ``u = (u_x, u_y, u_theta)``::
+
+    theta^- = pi,  k^- = 0,  x^- = l,     theta^+ = u_theta,  x^+ = u_x,  y^+ = u_y     (9)
+
+and the strip of ``eta_m`` is continued along the poses (linear between
+samples) from the flat strip until the upper layer touches the lower one: a
+point ``s*`` past the turn of the fold (the first point heading back, +x, in the
+air) comes down to the table height. Sect. 4: the upper layer does not slip, so
+the rest of the strip ``[s*, l]`` is laid down flat from ``x(s*)`` and the edge
+lands at ``x(s*) + (l - s*)``. The displacement is
+
+    d = x(s*) + (l - s*) - l = x(s*) - s*
+
+negative when the edge lands short of the fixed edge ``x = l``. The touch is
+located between two continuation steps by bisection.
+
+Where the family of states folds (a limit point: the strip snaps) the
+simulation jumps: past the fold it starts from the trajectory's own states
+near that pose (a ``bvp`` trajectory carries them) or lets the strip settle on
+a free hinge and turns the clamp back; the jumps are reported. A jump that finds no state raises SolverError.
+"""
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from folding_planner import model
+from folding_planner.continuation import LimitPointError, follow
+from folding_planner.errors import InvalidInputError, SolverError
+from folding_planner.folded_state import grasp_conditions, lifting_conditions
+from folding_planner.state_solver import at_end, at_start, flat_state, solve_state, uniform_mesh
+from folding_planner.trajectories import Y_TOUCH
+
+# Below this lift (fraction of l) both clamped ends are nearly at the table and
+# eq. (9) is ill-posed (the flat strip takes any tension): the simulation starts
+# from the free-hinge lift to this height.
+START_LIFT = 0.02
+BISECTIONS = 6
+# Samples past a limit point where a jump looks for the other branch.
+JUMP_OFFSETS = (0.5, 2.0, 6.0, 15.0)
+
+
+@dataclass
+class FoldSimulation:
+    """Result of eq. (9) along a trajectory: the displacement and the states on the way."""
+    eta_m: float
+    length: float
+    displacement: float
+    touched: bool
+    touch_s: float
+    touch_x: float
+    t: list = field(repr=False)
+    states: list = field(repr=False)
+    jumps: list = field(default_factory=list)
+
+
+def _poses(trajectory):
+    x, y, theta = (np.asarray(getattr(trajectory, name), dtype=float) for name in ('x', 'y', 'theta'))
+    if not (x.ndim == 1 and x.size >= 2 and x.shape == y.shape == theta.shape):
+        raise InvalidInputError('a trajectory needs x, y, theta arrays of equal length >= 2')
+    if not np.all(np.isfinite(x) & np.isfinite(y) & np.isfinite(theta)):
+        raise InvalidInputError('trajectory poses must be finite')
+    if np.any(y <= 0):
+        raise InvalidInputError('trajectory heights must be above the table (y > 0)')
+    return x, y, theta
+
+
+def pose_at(x, y, theta, t):
+    """Pose at continuous sample index ``t`` (linear between samples)."""
+    i = min(int(math.floor(t)), x.size - 2)
+    w = t - i
+    return ((1 - w) * x[i] + w * x[i + 1], (1 - w) * y[i] + w * y[i + 1],
+            (1 - w) * theta[i] + w * theta[i + 1])
+
+
+def touch_point(state):
+    """Index of the first node of the upper layer on the table, or None.
+
+    The upper layer starts where the strip, in the air, first heads back (+x).
+    """
+    heading_back = (np.cos(state.theta) > 0) & (state.y > Y_TOUCH)
+    turn = np.nonzero(heading_back)[0]
+    if turn.size == 0:
+        return None
+    down = np.nonzero(state.y[turn[0]:] <= Y_TOUCH)[0]
+    return None if down.size == 0 else int(turn[0] + down[0])
+
+
+def _start_state(length, eta, mesh, poses, i0):
+    """Eq. (9) at sample ``i0``: the free-hinge lift of the flat strip to its height, then
+    the clamp moved from that lifted pose to the sample's pose."""
+    height = poses[1][i0]
+    lift = follow(lambda h: lifting_conditions(length, h), flat_state(length, eta, mesh),
+                  model.Y_REST, height, eta, name=f'simulation start eta = {eta:g}',
+                  step=0.5 * (height - model.Y_REST))
+    lifted = lift[-1].state
+    p0 = np.array([lifted.x[-1], lifted.y[-1], lifted.theta[-1]])
+    p1 = np.array(pose_at(*poses, i0))
+    steps = follow(lambda t: grasp_conditions(length, *(p0 + t * (p1 - p0))), lifted, 0.0, 1.0, eta,
+                   name=f'simulation start eta = {eta:g}', step=0.25, max_step=0.5)
+    return steps[-1].state
+
+
+def _jump(trajectory, poses, length, eta, mesh, t_fold, last, t_end):
+    """A state past a limit point at ``t_fold``.
+
+    From the trajectory's own state nearest the pose just past the fold (a
+    ``bvp`` trajectory carries its states), continued in ``log eta`` from the
+    trajectory's material to ``eta`` at that fixed pose; else by ``_regrip``.
+    """
+    states = getattr(trajectory, 'states', None) or []
+    eta_t = getattr(trajectory, 'eta_t', None)
+    for dt in JUMP_OFFSETS:
+        t = min(t_fold + dt, t_end)
+        pose = np.array(pose_at(*poses, t))
+        conditions = grasp_conditions(length, *pose)
+        if states and eta_t:
+            distance = [np.hypot(np.hypot(s.x[-1] - pose[0], s.y[-1] - pose[1]),
+                                 0.1 * length * (s.theta[-1] - pose[2])) for s in states]
+            near = states[int(np.argmin(distance))]
+            try:
+                base = solve_state(mesh, near(mesh), eta_t, conditions, name='jump', length=length)
+                log0, log1 = math.log(eta_t), math.log(eta)
+                steps = follow(lambda _t: conditions, base, 0.0, 1.0,
+                               lambda u: math.exp(log0 + u * (log1 - log0)),
+                               name=f'jump at t = {t:.4g}', step=0.25, max_step=0.5, min_step=1e-3)
+                return t, steps[-1].state
+            except SolverError:
+                pass
+        try:
+            return t, _regrip(last, pose, eta, length)
+        except SolverError:
+            continue
+    raise SolverError(f'simulation of eta = {eta:g}: the strip snaps at sample {t_fold:.4g} '
+                      f'and no state past the snap was found', state='simulation')
+
+
+def _regrip(last, pose, eta, length):
+    """Past a snap without the trajectory's states: release the clamp's angle (a free
+    hinge, ``k^+ = 0``) at the new position, let the strip settle, then turn the
+    clamp from the angle it settled at to the pose's."""
+    mesh = last.s
+    hinge = [at_start(model.THETA, math.pi), at_start(model.K, 0.0), at_start(model.X, length),
+             at_end(model.K, 0.0), at_end(model.X, pose[0]), at_end(model.Y, pose[1])]
+    settled = solve_state(mesh, last.Y, eta, hinge, name='regrip', length=length)
+    theta0 = settled.theta[-1]
+    steps = follow(lambda u: grasp_conditions(length, pose[0], pose[1], theta0 + u * (pose[2] - theta0)),
+                   settled, 0.0, 1.0, eta, name='regrip', step=0.25, max_step=0.5, min_step=1e-3)
+    return steps[-1].state
+
+
+def simulate_fold(trajectory, eta_m):
+    """Fold a strip of ``eta_m`` [1/m^3] along ``trajectory`` (any object with ``x, y, theta``
+    arrays and ``length``); returns a ``FoldSimulation`` with the displacement ``d`` [m]."""
+    eta = model.validate_eta(eta_m, 'eta_m')
+    length = model.validate_length(getattr(trajectory, 'length', float('nan')))
+    poses = _poses(trajectory)
+    mesh = uniform_mesh(length, eta)
+    t_end = float(poses[0].size - 1)
+    lifted = np.nonzero(poses[1] - model.Y_REST >= START_LIFT * length)[0]
+    if lifted.size == 0:
+        raise InvalidInputError('the trajectory never lifts the grasped edge off the table')
+    t = float(lifted[0])
+    state = _start_state(length, eta, mesh, poses, int(t))
+    ts, states, jumps = [t], [state], []
+
+    def conditions(tau):
+        return grasp_conditions(length, *pose_at(*poses, tau))
+
+    touched = touch_point(state) is not None
+    while not touched and t < t_end:
+        try:
+            steps = follow(conditions, state, t, t_end, eta, name=f'simulation eta = {eta:g}',
+                           step=2.0, max_step=12.0, min_step=1e-3, newton_max_iter=10,
+                           stop=lambda st: touch_point(st) is not None)
+        except LimitPointError as exc:
+            t, state = _jump(trajectory, poses, length, eta, mesh, exc.t, exc.last_state, t_end)
+            jumps.append(exc.t)
+            ts.append(t)
+            states.append(state)
+            touched = touch_point(state) is not None
+            continue
+        ts += [step.t for step in steps[1:]]
+        states += [step.state for step in steps[1:]]
+        t, state = ts[-1], states[-1]
+        touched = touch_point(state) is not None
+    if touched and len(states) > 1:
+        state = _bisect_touch(conditions, states[-2], ts[-2], state, ts[-1], eta, mesh, length)
+        states[-1] = state
+    j = touch_point(state)
+    if j is None:
+        j = mesh.size - 1
+    return FoldSimulation(eta_m=eta, length=length, displacement=float(state.x[j] - mesh[j]),
+                          touched=touched, touch_s=float(mesh[j]), touch_x=float(state.x[j]),
+                          t=ts, states=states, jumps=jumps)
+
+
+def _bisect_touch(conditions, before, t0, after, t1, eta, mesh, length):
+    """The first state that touches, located between ``t0`` (no touch) and ``t1`` (touch)."""
+    for _ in range(BISECTIONS):
+        tm = 0.5 * (t0 + t1)
+        try:
+            middle = solve_state(mesh, 0.5 * (before.Y + after.Y), eta, conditions(tm),
+                                 name=f'touch bisection t = {tm:.4g}', length=length)
+        except SolverError:
+            break
+        if touch_point(middle) is None:
+            before, t0 = middle, tm
+        else:
+            after, t1 = middle, tm
+    return after

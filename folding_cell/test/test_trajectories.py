@@ -1,0 +1,71 @@
+"""Folding trajectories: bvp phases, linear and circular baselines (paper Sect. 3.2)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from folding_planner import model
+from folding_planner.errors import InvalidInputError
+from folding_planner.trajectories import PHASES, Y_TOUCH, plan_trajectory
+
+
+@pytest.fixture(scope='module')
+def bvp_1e5():
+    return plan_trajectory(1e5, 1.0)
+
+
+def _check_continuous_and_on_fixed_edge(trajectory):
+    steps = np.hypot(np.diff(trajectory.x), np.diff(trajectory.y))
+    assert steps.max() <= 5e-3  # issue 4: no jump over 5 mm at the default sampling
+    assert trajectory.x[0] == pytest.approx(0.0, abs=1e-3)
+    assert trajectory.x[-1] == pytest.approx(trajectory.length, abs=1e-3)
+    assert trajectory.y[-1] <= Y_TOUCH
+    assert math.cos(trajectory.theta[-1]) > 0.99  # laid down, heading back to the fixed edge
+
+
+def test_bvp_trajectory_is_continuous_and_ends_on_the_fixed_edge(bvp_1e5):
+    _check_continuous_and_on_fixed_edge(bvp_1e5)
+    assert len(bvp_1e5) >= 100
+    assert bvp_1e5.model_version == model.MODEL_VERSION
+
+
+def test_bvp_phases_come_in_order(bvp_1e5):
+    order = [PHASES.index(p) for p in bvp_1e5.phase]
+    assert order[0] == 0 and order[-1] == 2
+    assert all(a <= b for a, b in zip(order, order[1:]))
+    assert set(bvp_1e5.phase) == set(PHASES)
+
+
+def test_every_bvp_state_is_an_equilibrium_of_eta_t(bvp_1e5):
+    assert max(state.residual for state in bvp_1e5.states) < 1e-6
+    assert all(np.all(state.y > 0) for state in bvp_1e5.states)
+
+
+@pytest.mark.parametrize('method', ['linear', 'circular'])
+def test_baselines_are_continuous_and_end_on_the_fixed_edge(method):
+    _check_continuous_and_on_fixed_edge(plan_trajectory(1e5, 1.0, method))
+
+
+def test_circular_trajectory_is_a_rigid_half_turn_about_the_fold_line():
+    trajectory = plan_trajectory(1e5, 0.8, 'circular')
+    radius = np.hypot(trajectory.x - 0.4, trajectory.y - model.Y_REST)
+    np.testing.assert_allclose(radius, 0.4, atol=2e-4)  # the linear resampling cuts the chords
+
+
+@pytest.mark.slow
+def test_pliable_forward_phase_approaches_the_linear_lift():
+    # Sect. 2: for an infinitely flexible strip the lifted part hangs vertically,
+    # x = y; at eta = 1e6 the bending length c = eta^(-1/3) is 1 cm
+    trajectory = plan_trajectory(1e6, 1.0)
+    forward = np.array([p == 'forward' for p in trajectory.phase]) & (trajectory.y > 0.05)
+    c = 1e6 ** (-1 / 3)
+    assert np.max(np.abs(trajectory.x[forward] - trajectory.y[forward])) < 3 * c
+
+
+@pytest.mark.parametrize('eta_t, length, method', [
+    (0.0, 1.0, 'bvp'), (-1e4, 1.0, 'bvp'), (math.nan, 1.0, 'bvp'), (math.inf, 1.0, 'linear'),
+    (1e5, 0.0, 'bvp'), (1e5, -1.0, 'circular'), (1e5, 100.0, 'bvp'), (1e5, 1.0, 'spline')])
+def test_bad_input_is_rejected(eta_t, length, method):
+    with pytest.raises(InvalidInputError):
+        plan_trajectory(eta_t, length, method)
