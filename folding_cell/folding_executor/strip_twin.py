@@ -1,0 +1,85 @@
+"""The fake hardware's strip: a digital twin that follows the executed grasp path.
+
+The twin has its own true material ``eta_m`` and length. While the arms move,
+the grasp frame's world pose (forward kinematics of the executed joints) is
+mapped back into the fold plane of the strip's placement (inverse of
+``placement``'s mapping):
+
+    x = (p - o) . u,    y = (p - o) . e,    theta = atan2(t . e, t . u),  t = -x_g
+
+The fold starts where the gripper holds the flat strip's edge (the last time the
+executed path is at ``x = 0``, on the table, ``theta = pi``); the approach before
+it is no part of the fold. That path, resampled evenly along its arc length, is
+what ``folding_planner.simulation.simulate_fold`` (eq. 9) folds the twin's
+material along; its displacement is the fold's outcome.
+"""
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from folding_executor.placement import strip_axes
+from folding_executor.timing import distinct_samples, path_parameter
+from folding_planner.errors import InvalidInputError
+
+
+@dataclass(frozen=True)
+class ExecutedFold:
+    """The executed path of the grasped edge in the fold plane, shaped like a
+    planner trajectory for ``simulate_fold``."""
+
+    x: np.ndarray
+    y: np.ndarray
+    theta: np.ndarray
+    length: float
+
+
+def fold_plane_pose(world_from_table, placement, pose):
+    """``(x, y, theta)`` in the strip's fold plane of a grasp frame's world pose."""
+    local = world_from_table.actInv(pose)
+    u, _, e = strip_axes(placement.yaw)
+    offset = local.translation - np.array([placement.x, placement.y, 0.0])
+    tangent = -local.rotation[:, 0]
+    return float(offset @ u), float(offset @ e), math.atan2(float(tangent @ e), float(tangent @ u))
+
+
+def executed_fold_path(x, y, theta, table_height, position_tolerance, angle_tolerance):
+    """The samples from the last one where the gripper holds the flat strip's
+    edge: ``|x| <= tol``, ``y <= table_height + tol``, ``|theta - pi| <= tol``
+    (``theta`` unwrapped first: atan2 may give ``-pi`` for ``pi``)."""
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    theta = np.unwrap(np.asarray(theta, dtype=float))
+    theta += 2 * math.pi * round((math.pi - theta[0]) / (2 * math.pi))
+    at_edge = np.flatnonzero((np.abs(x) <= position_tolerance) & (y <= table_height + position_tolerance)
+                             & (np.abs(theta - math.pi) <= angle_tolerance))
+    if at_edge.size == 0:
+        raise InvalidInputError('the gripper never held the flat strip at its edge')
+    start = at_edge[-1]
+    return x[start:], y[start:], theta[start:]
+
+
+def resample_fold_path(x, y, theta, samples, rotation_length):
+    """``samples`` poses evenly spaced along the path parameter ``s`` of
+    ``timing.path_parameter`` (linear between the recorded poses)."""
+    s = path_parameter(x, y, theta, rotation_length)
+    keep = distinct_samples(s)
+    if np.count_nonzero(keep) < 2:
+        raise InvalidInputError('the executed fold path does not move')
+    even = np.linspace(0.0, s[keep][-1], samples)
+    return tuple(np.interp(even, s[keep], values[keep]) for values in (x, y, theta))
+
+
+def simulate_executed_fold(path, eta_m):
+    """Eq. (9) along the executed path: the twin's ``FoldSimulation``."""
+    from folding_planner.simulation import simulate_fold
+
+    return simulate_fold(path, eta_m)
+
+
+def strip_points_in_world(world_from_table, placement, x, y, lateral=0.0):
+    """World points of a strip shape given in the fold plane (for a marker)."""
+    u, v, e = strip_axes(placement.yaw)
+    origin = np.array([placement.x, placement.y, 0.0]) + lateral * v
+    table_points = origin + np.outer(x, u) + np.outer(y, e)
+    return table_points @ world_from_table.rotation.T + world_from_table.translation

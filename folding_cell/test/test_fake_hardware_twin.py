@@ -1,0 +1,99 @@
+"""The fake hardware's strip twin (folding_executor.strip_twin), without ROS."""
+
+import math
+
+import numpy as np
+import pytest
+
+from folding_executor.cell import build_cell, grasp_poses_of, load_cell_config
+from folding_executor.execution import plan_fold_motion, validate_fold_trajectory
+from folding_executor.fake_hardware import FakeController, JointTrajectoryCommand, limits_from_cell
+from folding_executor.placement import StripPlacement, assign_grasps, grasp_poses
+from folding_executor.strip_twin import (
+    ExecutedFold, executed_fold_path, fold_plane_pose, resample_fold_path, simulate_executed_fold)
+from folding_executor.timing import JointLimits
+from folding_planner.errors import InvalidInputError
+from folding_planner.model import Y_REST
+from test_ik import circular_fold_path
+
+
+@pytest.fixture(scope='module')
+def config():
+    return load_cell_config()
+
+
+@pytest.fixture(scope='module')
+def cell(config):
+    return build_cell(config)
+
+
+@pytest.mark.parametrize('yaw', [0.0, math.pi / 2, -2.5])
+def test_fold_plane_pose_inverts_the_grasp_pose_mapping(cell, yaw):
+    placement = StripPlacement(0.2, -0.1, yaw, 1.0, 0.6)
+    x, y, theta = circular_fold_path(1.0, 25)
+    for grasp in assign_grasps(placement, cell, 0.3, 'r1'):
+        poses = grasp_poses(placement, (grasp,), cell.world_from_table, x, y, theta)[grasp.arm]
+        back = np.array([fold_plane_pose(cell.world_from_table, placement, pose) for pose in poses])
+        np.testing.assert_allclose(back[:, :2], np.column_stack((x, y)), atol=1e-12)
+        # atan2 answers in (-pi, pi]: pi and -pi are the same flat strip.
+        np.testing.assert_allclose(np.cos(back[:, 2] - theta), 1.0, atol=1e-12)
+
+
+def test_approach_is_cut_off_where_the_gripper_holds_the_edge():
+    x, y, theta = circular_fold_path(1.0, 50)
+    y = y + Y_REST
+    # The approach comes down from above onto the edge, turning on the way.
+    approach_y = np.linspace(0.3, Y_REST, 20)
+    approach = (np.zeros(20), approach_y, np.linspace(-2.0, -math.pi, 20))
+    fold = executed_fold_path(*(np.concatenate((a, b)) for a, b in zip(approach, (x, y, theta))),
+                              Y_REST, 2e-3, 0.02)
+    np.testing.assert_allclose(fold[0], x)
+    np.testing.assert_allclose(fold[1], y)
+    np.testing.assert_allclose(fold[2], theta)
+
+
+def test_path_that_never_holds_the_edge_is_refused():
+    with pytest.raises(InvalidInputError, match='never held the flat strip'):
+        executed_fold_path([0.3, 0.4], [0.2, 0.2], [math.pi, math.pi], Y_REST, 2e-3, 0.02)
+
+
+def test_resampling_is_even_along_the_path_and_keeps_the_ends():
+    x, y, theta = circular_fold_path(1.0, 30)
+    # Rest at the start (repeated poses) must not distort the spacing.
+    x, y, theta = (np.concatenate(([a[0]] * 5, a)) for a in (x, y, theta))
+    rx, ry, rt = resample_fold_path(x, y, theta, 101, 0.1)
+    steps = np.sqrt(np.diff(rx) ** 2 + np.diff(ry) ** 2 + (0.1 * np.diff(rt)) ** 2)
+    np.testing.assert_allclose(steps, steps[0], rtol=0.05)
+    np.testing.assert_allclose([rx[0], rx[-1], rt[0], rt[-1]], [x[0], x[-1], theta[0], theta[-1]], atol=1e-12)
+
+
+@pytest.mark.slow
+def test_twin_folded_along_the_executed_path_matches_the_offline_simulation(cell, config):
+    # The issue's acceptance figure: the displacement the fake hardware reports
+    # equals the offline simulation of the same trajectory and material within
+    # 1 mm. Executed path = forward kinematics of the mock controller's joints
+    # at its publish rate (100 Hz) along the executor's timed trajectory.
+    from folding_planner.simulation import simulate_fold
+    from folding_planner.trajectories import plan_trajectory
+
+    # A material the circular baseline folds without a snap-through.
+    eta_m = 3e4
+    planned = plan_trajectory(1e5, 1.0, 'circular')
+    placement = StripPlacement(**config['default_placement'])
+    motion = plan_fold_motion(cell, config, placement, validate_fold_trajectory(
+        planned.x, planned.y, planned.theta, planned.phase), cell.home)
+    limits = limits_from_cell(cell, JointLimits.from_config(config['joint_limits'], cell.joint_names), 1e-6, 1e-6)
+    controller = FakeController(cell.joint_names, limits, cell.home)
+    trajectory = motion.trajectory
+    controller.command(JointTrajectoryCommand(cell.joint_names, trajectory.time[1:], trajectory.q[1:],
+                                              trajectory.qd[1:], trajectory.qdd[1:]), 0.0)
+    recorded = []
+    for t in np.arange(0.0, trajectory.duration + 0.02, 0.01):
+        (q, _, _), _ = controller.sample(t)
+        recorded.append(fold_plane_pose(cell.world_from_table, placement, grasp_poses_of(cell, q)['r1']))
+    x, y, theta = executed_fold_path(*np.array(recorded).T, Y_REST, 2e-3, 0.02)
+    executed = ExecutedFold(*resample_fold_path(x, y, theta, 400, 0.1), length=1.0)
+    twin = simulate_executed_fold(executed, eta_m)
+    offline = simulate_fold(planned, eta_m)
+    assert twin.touched and offline.touched
+    assert abs(twin.displacement - offline.displacement) <= 1e-3
