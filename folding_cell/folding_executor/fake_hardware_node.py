@@ -1,10 +1,18 @@
 """ROS node standing in for the two arms: a joint_trajectory_controller on mock
-hardware (the logic is ``fake_hardware.FakeController``).
+hardware (the logic is ``fake_hardware.FakeController``), and the strip's
+digital twin (``strip_twin``).
 
 Takes ``trajectory_msgs/JointTrajectory`` on ``/dual_arm_controller/joint_trajectory``,
 publishes ``/joint_states`` at ``publish_rate`` and every change of the
 controller's state on ``/dual_arm_controller/status`` (latched). A trajectory
 starts when it arrives (``header.stamp`` is not used).
+
+Twin: given the strip's placement on ``/folding_executor/strip`` (latched), the
+grasp path executed by each trajectory is recorded; when the trajectory is done,
+a strip of the true ``eta_m`` and ``strip_length`` is folded along it (eq. 9, in
+a thread of its own) and the outcome is published, latched, on
+``/fake_hardware/fold_outcome`` (``FoldOutcome``), the strip's shape at the
+touch on ``/fake_hardware/strip`` (``visualization_msgs/Marker``).
 """
 
 from folding_common.node_runner import run_node
@@ -20,6 +28,13 @@ PARAMETERS = (
               min=0.0, max=0.5),
     ParamSpec('start_tolerance', 1e-3,
               'largest distance of a point at time 0 from the current position [rad]', min=0.0, max=0.5),
+    ParamSpec('eta_m', 7.7e4, "the twin strip's true weight-to-stiffness ratio [1/m^3]", min=1e3, max=1e6),
+    ParamSpec('strip_length', 1.0, "the twin strip's length [m]", min=0.1, max=2.0),
+    ParamSpec('twin_samples', 400, 'poses of the executed grasp path the twin is folded along',
+              min=20, max=5000),
+    ParamSpec('grasp_tolerance', 2e-3,
+              'how close to the flat edge the gripper must come for the twin to count it held [m]',
+              min=1e-4, max=0.05),
 )
 
 
@@ -48,6 +63,10 @@ def trajectory_command(msg):
 
 
 def make_node():
+    import math
+    import threading
+
+    import numpy as np
     from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
     from rclpy.node import Node
     from rclpy.qos import QoSDurabilityPolicy, QoSProfile
@@ -55,25 +74,44 @@ def make_node():
     from trajectory_msgs.msg import JointTrajectory
 
     from folding_common.params import declare_parameters
-    from folding_executor.cell import build_cell, load_cell_config
+
+    latched = QoSProfile(depth=10, durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
+    from geometry_msgs.msg import Point
+    from visualization_msgs.msg import Marker
+
+    from folding_executor.cell import build_cell, grasp_poses_of, load_cell_config
     from folding_executor.fake_hardware import FakeController, Status, TrajectoryRejected, limits_from_cell
+    from folding_executor.placement import StripPlacement, assign_grasps
+    from folding_executor.strip_twin import (
+        ExecutedFold, executed_fold_path, fold_plane_pose, resample_fold_path, simulate_executed_fold,
+        strip_points_in_world)
     from folding_executor.timing import JointLimits
-    from folding_interfaces.msg import ControllerStatus
+    from folding_interfaces.msg import ControllerStatus, FoldOutcome
+    from folding_interfaces.msg import StripPlacement as StripPlacementMsg
+    from folding_planner.errors import FoldingCellError
+    from folding_planner.model import Y_REST
 
     class FakeHardwareNode(Node):
         def __init__(self):
             super().__init__(NODE_NAME)
             self.params = declare_parameters(self, PARAMETERS)
-            config = load_cell_config(self.params['cell_config'] or None)
-            cell = build_cell(config)
-            limits = limits_from_cell(cell, JointLimits.from_config(config['joint_limits'], cell.joint_names),
-                                      self.params['limit_tolerance'], self.params['start_tolerance'])
+            self.config = load_cell_config(self.params['cell_config'] or None)
+            self.cell = cell = build_cell(self.config)
+            limits = limits_from_cell(
+                cell, JointLimits.from_config(self.config['joint_limits'], cell.joint_names),
+                self.params['limit_tolerance'], self.params['start_tolerance'])
             self.controller = FakeController(cell.joint_names, limits, cell.home)
+            self.fk_data = cell.model.createData()
+            self.placement = None
+            self.holding_arm = None
+            self.recorded = None
+            self.outcome_pub = self.create_publisher(FoldOutcome, '~/fold_outcome', latched)
+            self.marker_pub = self.create_publisher(Marker, '~/strip', latched)
             group = MutuallyExclusiveCallbackGroup()
+            self.create_subscription(StripPlacementMsg, '/folding_executor/strip', self.on_placement,
+                                     latched, callback_group=group)
             self.joint_state_pub = self.create_publisher(JointState, '/joint_states', 10)
-            self.status_pub = self.create_publisher(
-                ControllerStatus, '/dual_arm_controller/status',
-                QoSProfile(depth=10, durability=QoSDurabilityPolicy.TRANSIENT_LOCAL))
+            self.status_pub = self.create_publisher(ControllerStatus, '/dual_arm_controller/status', latched)
             self.create_subscription(JointTrajectory, '/dual_arm_controller/joint_trajectory',
                                      self.on_trajectory, 10, callback_group=group)
             self.create_timer(1.0 / self.params['publish_rate'], self.publish_joint_states,
@@ -99,14 +137,67 @@ def make_node():
             msg.position = position.tolist()
             msg.velocity = velocity.tolist()
             self.joint_state_pub.publish(msg)
+            if self.recorded is not None:
+                grasp = grasp_poses_of(self.cell, position, self.fk_data)[self.holding_arm]
+                self.recorded.append(fold_plane_pose(self.cell.world_from_table, self.placement, grasp))
             if change is not None:
                 self.publish_status(change)
+                if change.state == 'done' and self.recorded:
+                    threading.Thread(target=self.fold_twin, args=(self.recorded, self.placement),
+                                     daemon=True).start()
+                self.recorded = None
+
+        def on_placement(self, msg):
+            self.placement = StripPlacement(msg.x, msg.y, msg.yaw, msg.length, msg.width)
+            placement_config = self.config['placement']
+            self.holding_arm = assign_grasps(self.placement, self.cell, placement_config['two_arm_width'],
+                                             placement_config['single_arm'])[0].arm
+
+        def fold_twin(self, recorded, placement):
+            """Fold the twin along the recorded grasp path; publish the outcome."""
+            outcome = FoldOutcome(valid=False, eta_m=self.params['eta_m'], displacement=math.nan)
+            try:
+                # The path parameter weighs a turn by rotation_length: the same
+                # tolerance in s for position and angle.
+                rotation_length = self.config['timing']['rotation_length']
+                tolerance = self.params['grasp_tolerance']
+                x, y, theta = executed_fold_path(*np.array(recorded).T, Y_REST, tolerance,
+                                                 tolerance / rotation_length)
+                path = ExecutedFold(*resample_fold_path(x, y, theta, self.params['twin_samples'],
+                                                        rotation_length),
+                                    length=self.params['strip_length'])
+                simulation = simulate_executed_fold(path, self.params['eta_m'])
+                outcome.valid = simulation.touched
+                outcome.displacement = simulation.displacement
+                outcome.message = (f'displacement {1e3 * simulation.displacement:.2f} mm' if simulation.touched
+                                   else 'the upper layer never touched the lower one')
+                self.publish_strip(placement, simulation.states[-1])
+            except FoldingCellError as reason:
+                outcome.message = f'the twin could not fold: {reason}'
+            outcome.stamp = self.get_clock().now().to_msg()
+            self.get_logger().info(f'fold outcome: {outcome.message}')
+            self.outcome_pub.publish(outcome)
+
+        def publish_strip(self, placement, state):
+            marker = Marker(type=Marker.LINE_STRIP, action=Marker.ADD, ns='strip')
+            marker.header.frame_id = 'world'
+            marker.header.stamp = self.get_clock().now().to_msg()
+            marker.pose.orientation.w = 1.0
+            marker.scale.x = min(placement.width, 0.05)
+            marker.color.r, marker.color.g, marker.color.b, marker.color.a = 0.2, 0.3, 0.8, 1.0
+            points = strip_points_in_world(self.cell.world_from_table, placement, state.x, state.y)
+            marker.points = [Point(x=float(p[0]), y=float(p[1]), z=float(p[2])) for p in points]
+            self.marker_pub.publish(marker)
 
         def on_trajectory(self, msg):
             try:
                 status = self.controller.command(trajectory_command(msg), self.now())
             except TrajectoryRejected as reason:
                 status = Status('rejected', str(reason))
+            if status.state == 'executing' and self.placement is not None:
+                self.recorded = []
+            elif status.state != 'rejected':
+                self.recorded = None
             self.publish_status(status)
 
     return FakeHardwareNode()
