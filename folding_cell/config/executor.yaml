@@ -5,3 +5,4 @@ folding_executor:
     service_timeout: 300.0     # [s] longest wait for the estimator or the planner
     execution_margin: 5.0      # [s] abort when the controller is not done this long after plan
     monitor_rate: 20.0         # [Hz] feedback and checks during the motion
+    outcome_timeout: 120.0     # [s] wait after the motion for the hardware's fold outcome; 0: none

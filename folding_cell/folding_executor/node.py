@@ -9,7 +9,10 @@ then one ``trajectory_msgs/JointTrajectory`` on
 ``/joint_states`` and ``/dual_arm_controller/status`` until the controller is
 done. Anything refused before the trajectory is published moves nothing; a
 cancel, stale joint states or a late controller stop the arms with an empty
-trajectory. The cell's URDF is published once, latched, on
+trajectory. The strip's placement is published, latched, on
+``/folding_executor/strip`` before the motion, and the displacement is the
+``/fake_hardware/fold_outcome`` that arrives after it (NaN when none does within
+``outcome_timeout``). The cell's URDF is published once, latched, on
 ``/robot_description``.
 """
 
@@ -35,6 +38,9 @@ PARAMETERS = (
               min=0.1, max=600.0),
     ParamSpec('monitor_rate', 20.0, 'rate of feedback and checks during the motion [Hz]',
               min=1.0, max=200.0),
+    ParamSpec('outcome_timeout', 120.0,
+              'longest wait after the motion for the fold outcome of the (fake) hardware; 0: none [s]',
+              min=0.0, max=3600.0),
 )
 
 
@@ -74,7 +80,8 @@ def make_node():
         FoldMonitor, solve_fold_joints, time_fold_motion, validate_fold_trajectory)
     from folding_executor.placement import StripPlacement
     from folding_interfaces.action import ExecuteFold
-    from folding_interfaces.msg import ControllerStatus
+    from folding_interfaces.msg import ControllerStatus, FoldOutcome
+    from folding_interfaces.msg import StripPlacement as StripPlacementMsg
     from folding_interfaces.srv import EstimateMaterial, PlanFold
 
     latched = QoSProfile(depth=10, durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
@@ -89,11 +96,15 @@ def make_node():
             self.state_lock = threading.Lock()
             self.joint_state = None
             self.statuses = []
+            self.outcomes = []
             inputs = ReentrantCallbackGroup()
             self.create_subscription(JointState, '/joint_states', self.on_joint_state, 10,
                                      callback_group=inputs)
             self.create_subscription(ControllerStatus, '/dual_arm_controller/status', self.on_status,
                                      latched, callback_group=inputs)
+            self.create_subscription(FoldOutcome, '/fake_hardware/fold_outcome', self.on_outcome,
+                                     latched, callback_group=inputs)
+            self.strip_pub = self.create_publisher(StripPlacementMsg, '~/strip', latched)
             self.trajectory_pub = self.create_publisher(
                 JointTrajectory, '/dual_arm_controller/joint_trajectory', 10)
             self.description_pub = self.create_publisher(String, '/robot_description', latched)
@@ -118,6 +129,10 @@ def make_node():
         def on_status(self, msg):
             with self.state_lock:
                 self.statuses.append(msg)
+
+        def on_outcome(self, msg):
+            with self.state_lock:
+                self.outcomes.append(msg)
 
         def on_goal(self, _goal):
             return GoalResponse.REJECT if self.busy.locked() else GoalResponse.ACCEPT
@@ -195,7 +210,27 @@ def make_node():
             joints = solve_fold_joints(self.cell, self.config, placement, path, q_current)
             self.feedback(goal_handle, 'timing')
             motion = time_fold_motion(self.cell, self.config, path, joints, q_current)
+            with self.state_lock:
+                outcomes_seen = len(self.outcomes)
+            self.strip_pub.publish(strip)
             self.follow(goal_handle, motion, result)
+            self.await_outcome(goal_handle, outcomes_seen, result)
+
+        def await_outcome(self, goal_handle, seen, result):
+            """The displacement the hardware reports for this fold, if it does."""
+            deadline = time.monotonic() + self.params['outcome_timeout']
+            while time.monotonic() < deadline and not goal_handle.is_cancel_requested:
+                with self.state_lock:
+                    news = self.outcomes[seen:]
+                if news:
+                    outcome = news[-1]
+                    if outcome.valid:
+                        result.displacement = outcome.displacement
+                    result.message += f'; hardware: {outcome.message}'
+                    return
+                time.sleep(0.1)
+            result.message += '; no fold outcome from the hardware'
+
 
         def follow(self, goal_handle, motion, result):
             """Publish the motion and watch it until the controller is done."""
