@@ -101,7 +101,8 @@ class BagWriter:
         self._stream = _FlushedFile(self.path)
         self._writer = Writer(self._stream, chunk_size=chunk_size,
                               compression=CompressionType.NONE)
-        self._writer.start(profile=PROFILE, library=f'folding_cell (mcap-python {mcap.__version__})')
+        self._writer.start(profile=PROFILE,
+                           library=f'folding_cell (mcap-python {mcap.__version__})')
         self._schemas = {}
         self._channels = {}
         self._topics = {}
@@ -139,7 +140,8 @@ class BagWriter:
 
     def close(self):
         """Write the rosbag2 metadata record and the summary; returns the summary."""
-        self._writer.add_metadata(METADATA_NAME, {'serialized_metadata': self._serialized_metadata()})
+        self._writer.add_metadata(METADATA_NAME,
+                                  {'serialized_metadata': self._serialized_metadata()})
         self._writer.finish()
         self._stream.close()
         return BagSummary(self.path, os.path.getsize(self.path), self._count, self._start_ns,
@@ -283,7 +285,8 @@ def _take(record, bag, schemas, channels):
         schema = schemas.get(record.schema_id)
         bag.topics[record.topic] = TopicInfo(
             record.topic, schema.name if schema else '',
-            record.metadata.get('offered_qos_profiles', ''), record.metadata.get('topic_type_hash', ''))
+            record.metadata.get('offered_qos_profiles', ''),
+            record.metadata.get('topic_type_hash', ''))
     elif isinstance(record, Message):
         bag.messages.append(BagMessage(channels[record.channel_id], record.log_time,
                                        record.publish_time, record.sequence, record.data))

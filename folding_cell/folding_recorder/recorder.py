@@ -77,9 +77,10 @@ class FoldRecorder:
         self._writer = None
         self._subscriptions = {}
         self._channels = {}
+        # The timer is never cancelled from outside its callback: rclpy 7.1
+        # fails the executor's task of a timer cancelled while it is ready.
         self._timer = node.create_timer(discovery_period, self._discover,
                                         callback_group=self._group)
-        self._timer.cancel()
 
     @property
     def recording(self):
@@ -98,11 +99,9 @@ class FoldRecorder:
             self._writer = BagWriter(path, self._chunk_size, custom_data)
             self._channels = {}
         self._discover()
-        self._timer.reset()
 
     def stop(self):
         """Close the bag; returns its summary (None when not recording)."""
-        self._timer.cancel()
         with self._lock:
             writer, self._writer = self._writer, None
             self._channels = {}
@@ -127,8 +126,6 @@ class FoldRecorder:
                 publishers = self._node.get_publishers_info_by_topic(topic)
                 if publishers:
                     self._add_channel(topic, publishers)
-            if len(self._channels) == len(self.topics):
-                self._timer.cancel()
 
     def _add_channel(self, topic, publishers):
         type_name = publishers[0].topic_type

@@ -30,7 +30,8 @@ def write_png(bag, path):
 
     measured = joint_series(bag)
     commanded = commanded_trajectory(bag)
-    origin = measured[0][0] if measured is not None else (commanded[0][0] if commanded else 0)
+    starts = [series[0][0] for series in (measured, commanded) if series is not None]
+    origin = min(starts) if starts else 0
     if measured is not None:
         times, names, positions = measured
         for column, name in enumerate(names):

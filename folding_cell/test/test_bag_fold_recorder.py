@@ -24,7 +24,8 @@ def test_consecutive_bags_from_one_host_node(tmp_path):
     source = rclpy.create_node('fold_source', context=context)
     publisher = source.create_publisher(JointState, '/joint_states', 10)
     counter = iter(range(10**6))
-    source.create_timer(0.02, lambda: publisher.publish(JointState(position=[float(next(counter))])))
+    source.create_timer(
+        0.02, lambda: publisher.publish(JointState(position=[float(next(counter))])))
     executor = MultiThreadedExecutor(num_threads=3, context=context)
     executor.add_node(host)
     executor.add_node(source)
@@ -45,7 +46,14 @@ def test_consecutive_bags_from_one_host_node(tmp_path):
             summaries.append(recorder.stop())
         subscribed = recorder.subscribed_topics
     finally:
+        # rclpy 7.1's MultiThreadedExecutor.shutdown() destroys its guard
+        # condition without waiting for the callbacks already in its thread
+        # pool; with the nodes removed first those finish before it.
+        executor.remove_node(source)
+        executor.remove_node(host)
+        pause.wait(0.2)
         executor.shutdown()
+        spinner.join(timeout=10)
         recorder.destroy()
         host.destroy_node()
         source.destroy_node()

@@ -59,7 +59,8 @@ def fold_messages():
         state.header.stamp = _stamp(t)
         messages.append(('/joint_states', 'sensor_msgs/msg/JointState', t, state))
     messages.append(('/fake_hardware/fold_outcome', 'folding_interfaces/msg/FoldOutcome',
-                     T0 + 2_000_000_000, FoldOutcome(valid=True, eta_m=2.0e5, displacement=-0.0031)))
+                     T0 + 2_000_000_000,
+                     FoldOutcome(valid=True, eta_m=2.0e5, displacement=-0.0031)))
     messages.append(('/fake_hardware/strip_marker', 'visualization_msgs/msg/Marker',
                      T0 + 2_000_000_000, Marker(ns='strip', type=Marker.LINE_STRIP)))
     messages.append(('/material_estimator/estimate_result',
@@ -108,9 +109,11 @@ def test_plain_mcap_reader_sees_the_rosbag2_conventions(fold_bag):
     assert info['storage_identifier'] == 'mcap'
     assert info['message_count'] == len(messages)
     assert info['custom_data'] == {'fold': 'test'}
-    counts = {t['topic_metadata']['name']: t['message_count'] for t in info['topics_with_message_count']}
+    counts = {t['topic_metadata']['name']: t['message_count']
+              for t in info['topics_with_message_count']}
     assert counts['/joint_states'] == sum(1 for m in messages if m[0] == '/joint_states')
-    assert info['duration']['nanoseconds'] == max(m[2] for m in messages) - min(m[2] for m in messages)
+    log_times = [m[2] for m in messages]
+    assert info['duration']['nanoseconds'] == max(log_times) - min(log_times)
 
 
 def test_mcap_ros2_decodes_every_message_as_written(fold_bag):

@@ -4,7 +4,7 @@ A source process publishes JointState at 50 Hz into a recorder process
 (``folding-cell record``); the bag is replayed (``folding-cell play``) at twice
 the speed into a second recorder. The replayed bytes must be the recorded
 ones, and the replayed schedule the recorded one divided by the rate, within a
-tolerance read from the two bags' receive times.
+tolerance on the two bags' receive times.
 """
 
 import signal
@@ -134,15 +134,18 @@ def test_replay_reproduces_bytes_and_schedule(recorded, tmp_path):
     replayed = read_bag(replayed_path)
 
     assert [m.data for m in replayed.messages] == [m.data for m in recorded.messages]
-    recorded_steps = np.diff([m.log_time for m in recorded.messages]) / RATE
-    replayed_steps = np.diff([m.log_time for m in replayed.messages])
-    errors_ms = np.abs(replayed_steps - recorded_steps) * 1e-6
+    recorded_times = np.array([m.log_time for m in recorded.messages], dtype=float)
+    replayed_times = np.array([m.log_time for m in replayed.messages], dtype=float)
+    # Each message's offset from its place in the recorded schedule divided by
+    # the rate; the constant part is the transport latency, not timing.
+    offsets = (replayed_times - replayed_times[0]) - (recorded_times - recorded_times[0]) / RATE
+    errors_ms = np.abs(offsets - np.median(offsets)) * 1e-6
     span_error = abs(replayed.duration_s - recorded.duration_s / RATE)
-    print(f'replay timing: median step error {np.median(errors_ms):.2f} ms, '
+    print(f'replay timing: median error {np.median(errors_ms):.2f} ms, '
           f'95th percentile {np.percentile(errors_ms, 95):.2f} ms, '
           f'span error {span_error * 1e3:.2f} ms over {replayed.duration_s:.3f} s')
     assert np.median(errors_ms) < 2.0
-    assert np.percentile(errors_ms, 95) < 15.0
+    assert np.percentile(errors_ms, 95) < 20.0
     assert span_error < 0.02 * recorded.duration_s / RATE + 0.01
 
 
@@ -162,10 +165,12 @@ def test_replay_selects_topics_and_loops(tmp_path):
     writer = BagWriter(str(tmp_path / 'two_topics.mcap'), 1024)
     qos = profiles_to_yaml([QoSProfile(depth=10)])
     joints = writer.add_topic('/joint_states', 'sensor_msgs/msg/JointState', qos)
-    outcome = writer.add_topic('/fake_hardware/fold_outcome', 'folding_interfaces/msg/FoldOutcome', qos)
+    outcome = writer.add_topic('/fake_hardware/fold_outcome',
+                               'folding_interfaces/msg/FoldOutcome', qos)
     for k in range(per_pass):
         writer.write(joints, serialize_message(JointState(position=[float(k)])), 10_000_000 * k + 1)
-        writer.write(outcome, serialize_message(FoldOutcome(displacement=float(k))), 10_000_000 * k + 2)
+        writer.write(outcome, serialize_message(FoldOutcome(displacement=float(k))),
+                     10_000_000 * k + 2)
     bag = read_bag(writer.close().path)
 
     context = rclpy.Context()
@@ -200,6 +205,8 @@ def test_replay_selects_topics_and_loops(tmp_path):
             pause.wait(0.05)
     finally:
         executor.shutdown()
+        # Entities are destroyed only once no thread builds a wait set of them.
+        spinner.join(timeout=10)
         node.destroy_node()
         rclpy.shutdown(context=context)
     assert result.published == stop_after

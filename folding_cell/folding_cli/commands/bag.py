@@ -15,7 +15,8 @@ def _info(args):
 def _info_human(result):
     lines = [f'file:      {result["path"]} ({result["size_bytes"]} bytes, profile '
              f'{result["profile"] or "-"}, {result["complete_chunks"]} chunks)',
-             f'complete:  {"yes" if result["complete"] else "no: cut short, read up to its last complete chunk"}',
+             'complete:  ' + ('yes' if result['complete']
+                              else 'no: cut short, read up to its last complete chunk'),
              f'duration:  {result["duration_s"]:.3f} s',
              f'messages:  {result["message_count"]}']
     for topic, info in result['topics'].items():
@@ -49,7 +50,8 @@ def _report_human(result):
     plan = result['plan']
     lines.append('plan:            ' + (plan if isinstance(plan, str) else
                                         f'{plan["method"]}, eta_t {plan["eta_t"]:.4g} 1/m^3, '
-                                        f'length {plan["length_m"]:.3g} m, {plan["samples"]} samples'))
+                                        f'length {plan["length_m"]:.3g} m, '
+                                        f'{plan["samples"]} samples'))
     if isinstance(result['phases'], str):
         lines.append(f'phases:          {result["phases"]}')
     else:

@@ -73,5 +73,6 @@ def register(subparsers, common):
                         help='replay only these topics (default: all in the bag)')
     parser.add_argument('--loop', action='store_true', help='replay again and again until Ctrl-C')
     parser.add_argument('--wait-for-subscribers', type=float, metavar='S',
-                        help='before starting, wait up to S seconds for a subscriber on every topic')
+                        help='before starting, wait up to S seconds for a subscriber '
+                             'on every topic')
     parser.set_defaults(func=run, human=_human)
