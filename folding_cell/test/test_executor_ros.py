@@ -12,9 +12,15 @@ from ros_helpers import start_nodes
 pytestmark = pytest.mark.ros
 
 
+# A material the circular baseline folds without a snap-through (the twin's):
+# the simulation's jump past a snap depends on the path's fine detail.
+TWIN_ETA_M = 1e3
+
+
 @pytest.fixture(scope='module')
 def cell_nodes():
-    processes = start_nodes('fake_hardware', 'folding_planner', 'folding_executor')
+    processes = start_nodes('fake_hardware', 'folding_planner', 'folding_executor',
+                            overrides={'fake_hardware': [('eta_m', repr(TWIN_ETA_M))]})
     yield processes
     processes.stop()
 
@@ -103,6 +109,13 @@ def test_fold_succeeds_and_ends_with_the_edge_on_the_fixed_edge(probe):
     edge = cell.world_from_table.actInv(grasp_poses_of(cell, q)['r1']).translation
     start = config['default_placement']
     np.testing.assert_allclose(edge[:2], [start['x'], start['y'] + 1.0], atol=1e-3)
+    # The twin's displacement equals the offline simulation of the same
+    # trajectory and material within 1 mm (the acceptance figure).
+    from folding_planner.simulation import simulate_fold
+    from folding_planner.trajectories import plan_trajectory
+
+    offline = simulate_fold(plan_trajectory(1.0e5, 1.0, 'circular'), TWIN_ETA_M)
+    assert abs(result.displacement - offline.displacement) <= 1e-3, result.message
 
 
 def test_unreachable_placement_is_refused_and_nothing_moves(probe):
@@ -124,7 +137,7 @@ def test_cancelled_fold_stops_the_arms_where_they_are(probe):
     assert status == GoalStatus.STATUS_CANCELED
     assert 'cancelled' in result.message
     # The stop is an empty trajectory; after it the joints hold still.
-    assert len(seen['trajectories'][-1].points) == 0
+    spin_until(node, lambda: len(seen['trajectories'][-1].points) == 0, 10)
     count = len(seen['states'])
     spin_until(node, lambda: len(seen['states']) >= count + 30, 10)
     held = [s.position for s in seen['states'][count:]]

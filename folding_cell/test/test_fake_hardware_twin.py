@@ -76,8 +76,9 @@ def test_twin_folded_along_the_executed_path_matches_the_offline_simulation(cell
     from folding_planner.simulation import simulate_fold
     from folding_planner.trajectories import plan_trajectory
 
-    # A material the circular baseline folds without a snap-through.
-    eta_m = 3e4
+    # A material the circular baseline folds without a snap-through: the
+    # simulation's jump past a snap depends on the path's fine detail.
+    eta_m = 1e3
     planned = plan_trajectory(1e5, 1.0, 'circular')
     placement = StripPlacement(**config['default_placement'])
     motion = plan_fold_motion(cell, config, placement, validate_fold_trajectory(
