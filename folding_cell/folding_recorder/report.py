@@ -7,10 +7,13 @@ the bag is reported as ``"not recorded"``, never estimated.
 - phases: the planned fold's phases (``phase`` per sample of the FoldTrajectory
   on the plan topic); their times come from the commanded joint trajectory when
   it has one point per planned sample.
-- path deviation: how far the measured ``/joint_states`` were from the
-  commanded joint trajectory, interpolated linearly in time (the trajectory
-  starts at its header stamp, or on receipt when the stamp is zero, as
-  ros2_control's joint_trajectory_controller does), over the trajectory's span.
+- path deviation: how far each measured ``/joint_states`` configuration was
+  from the commanded joint path (the polyline through the trajectory's
+  points), over the trajectory's span (it starts at its header stamp, or on
+  receipt when the stamp is zero, as ros2_control's joint_trajectory_controller
+  does). Distance to the path rather than to the point due at that time: the
+  controller starts on its own receipt, tens of ms after the recorder's, and
+  at 2 rad/s that lag alone would read as a 0.1 rad deviation.
 - displacement: the fold outcome the (fake) hardware measured.
 """
 
@@ -67,6 +70,23 @@ def commanded_trajectory(bag):
     return times, list(msg.joint_names), positions
 
 
+def distance_to_path(points, path, block=256):
+    """Euclidean distance of each row of ``points`` to the polyline ``path``.
+
+    Also returns, per point, the difference vector to its nearest path point.
+    """
+    starts, steps = path[:-1], np.diff(path, axis=0)
+    lengths = np.maximum((steps ** 2).sum(axis=1), np.finfo(float).tiny)
+    offsets = np.empty_like(points)
+    for first in range(0, len(points), block):
+        chunk = points[first:first + block, None, :]
+        t = np.clip(((chunk - starts) * steps).sum(axis=2) / lengths, 0.0, 1.0)
+        gaps = chunk - (starts + t[..., None] * steps)
+        nearest = (gaps ** 2).sum(axis=2).argmin(axis=1)
+        offsets[first:first + block] = gaps[np.arange(len(nearest)), nearest]
+    return np.sqrt((offsets ** 2).sum(axis=1)), offsets
+
+
 def path_deviation(measured, commanded):
     """Deviation of the measured joints from the commanded path, or NOT_RECORDED."""
     if measured is None or commanded is None:
@@ -77,14 +97,15 @@ def path_deviation(measured, commanded):
     inside = (m_times >= c_times[0]) & (m_times <= c_times[-1])
     if not joints or not inside.any():
         return NOT_RECORDED
-    errors = np.column_stack([
-        m_pos[inside, m_names.index(name)]
-        - np.interp(m_times[inside], c_times, c_pos[:, c_names.index(name)])
-        for name in joints])
-    worst = np.abs(errors).max(axis=0)
+    points = m_pos[inside][:, [m_names.index(n) for n in joints]]
+    path = c_pos[:, [c_names.index(n) for n in joints]]
+    if len(path) == 1:
+        path = np.vstack([path, path])
+    distances, offsets = distance_to_path(points, path)
+    worst = int(distances.argmax())
     return {'joints': len(joints), 'samples': int(inside.sum()),
-            'max_rad': float(worst.max()), 'rms_rad': float(np.sqrt(np.mean(errors ** 2))),
-            'worst_joint': joints[int(worst.argmax())]}
+            'max_rad': float(distances[worst]), 'rms_rad': float(np.sqrt(np.mean(distances ** 2))),
+            'worst_joint': joints[int(np.abs(offsets[worst]).argmax())]}
 
 
 def phases(plan, commanded):

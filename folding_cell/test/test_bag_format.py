@@ -26,8 +26,9 @@ from folding_recorder.qos_yaml import profiles_from_yaml, profiles_to_yaml, repl
 from folding_recorder.report import NOT_RECORDED, fold_report
 
 T0 = 1_700_000_000_000_000_000
-JOINTS = ['r1_shoulder_pan_joint', 'r1_elbow_joint']
-OFFSET = 0.004  # [rad] the measured joints lag the command by this much
+JOINTS = ['r1_shoulder_pan_joint', 'r1_elbow_joint', 'r2_wrist_1_joint']
+OFFSET = 0.004  # [rad] the measured third joint sits this far off its commanded value
+LAG = 0.03      # [s] and the arms follow the command this late
 
 
 def _stamp(ns):
@@ -46,7 +47,7 @@ def fold_messages():
     command.header.stamp = _stamp(start)
     for i in range(10):
         command.points.append(JointTrajectoryPoint(
-            positions=[0.1 * i, -0.05 * i],
+            positions=[0.1 * i, -0.05 * i, 0.2],
             time_from_start=Duration(sec=0, nanosec=100_000_000 * i)))
     messages = [('/folding_planner/plan_result', 'folding_interfaces/msg/FoldTrajectory',
                  T0 + 500_000_000, plan),
@@ -54,8 +55,8 @@ def fold_messages():
                  T0 + 900_000_000, command)]
     for k in range(60):
         t = T0 + 700_000_000 + 20_000_000 * k
-        s = min(max((t - start) / 1e9, 0.0), 0.9)
-        state = JointState(name=JOINTS, position=[s + OFFSET, -0.5 * s])
+        s = min(max((t - start) / 1e9 - LAG, 0.0), 0.9)
+        state = JointState(name=JOINTS, position=[s, -0.5 * s, 0.2 + OFFSET])
         state.header.stamp = _stamp(t)
         messages.append(('/joint_states', 'sensor_msgs/msg/JointState', t, state))
     messages.append(('/fake_hardware/fold_outcome', 'folding_interfaces/msg/FoldOutcome',
@@ -179,8 +180,10 @@ def test_report_from_the_recorded_topics(fold_bag, tmp_path):
     assert [(p['name'], p['samples']) for p in report['phases']] == [
         ('forward', 4), ('backward_a', 3), ('backward_b', 3)]
     assert report['phases'][1]['start_s'] == pytest.approx(0.4)
+    # The lag moves the arms along the path, not off it.
     assert report['path_deviation']['max_rad'] == pytest.approx(OFFSET, abs=1e-9)
-    assert report['path_deviation']['worst_joint'] == JOINTS[0]
+    assert report['path_deviation']['rms_rad'] == pytest.approx(OFFSET, abs=1e-9)
+    assert report['path_deviation']['worst_joint'] == JOINTS[2]
     assert report['displacement']['displacement_m'] == pytest.approx(-0.0031)
     assert report['duration_s'] == pytest.approx(1.9)
     assert report['custom_data'] == {'fold': 'test'}

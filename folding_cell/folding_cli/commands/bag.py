@@ -37,12 +37,6 @@ def _report(args):
     return result
 
 
-def _value(value, unit=''):
-    if isinstance(value, float):
-        return f'{value:.4g}{unit}'
-    return str(value)
-
-
 def _report_human(result):
     lines = [f'bag:             {result["file"]}'
              + ('' if result['complete'] else ' (cut short: read up to its last complete chunk)'),
@@ -57,8 +51,9 @@ def _report_human(result):
     else:
         lines.append('phases:')
         for phase in result['phases']:
-            lines.append(f'  {phase["name"]:14s} {phase["samples"]:5d} samples  '
-                         f'{_value(phase["start_s"], " s")} .. {_value(phase["end_s"], " s")}')
+            span = ('times not recorded' if isinstance(phase['start_s'], str) else
+                    f'{phase["start_s"]:.3f} .. {phase["end_s"]:.3f} s')
+            lines.append(f'  {phase["name"]:14s} {phase["samples"]:5d} samples  {span}')
     deviation = result['path_deviation']
     lines.append('path deviation:  ' + (deviation if isinstance(deviation, str) else
                                         f'max {deviation["max_rad"]:.4g} rad '
