@@ -15,7 +15,6 @@ returned.
 
 from dataclasses import dataclass
 
-import numpy as np
 
 from folding_planner.errors import SolverError
 from folding_planner.state_solver import solve_state

@@ -26,7 +26,7 @@ import numpy as np
 from folding_planner import model
 from folding_planner.continuation import follow
 from folding_planner.errors import SolverError
-from folding_planner.state_solver import (StripState, at_end, at_start, flat_state,
+from folding_planner.state_solver import (at_end, at_start, flat_state,
                                           solve_state, uniform_mesh)
 
 

@@ -28,23 +28,23 @@ backward (a)
     from the end of the forward phase to the first touch, the touchdown point
     fixed: the gripper pose is interpolated linearly between the two states and
     the strip follows it clamped (eq. 9), so every sample is a state of
-    ``eta_t``.
+    ``eta_t``; where this family folds the strip snaps (``connecting_states``).
 
-Because (b) is the folded state (8) unrolled, a material following its own
-trajectory lands the edge on the fixed edge (d = 0). Baselines ``linear`` and
+Because (b) is the folded state (8) unrolled, the trajectory ends in (8) with
+the grasped edge on the fixed edge. The material of the trajectory itself,
+though, snaps in (a) onto the table before the touch point of (b), so its
+simulated d is not exactly zero (see README.md). Baselines ``linear`` and
 ``circular`` are in ``baselines``.
 """
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from folding_planner import model
 from folding_planner.continuation import LimitPointError, follow
-from folding_planner.errors import InvalidInputError
+from folding_planner.errors import InvalidInputError, SolverError
 from folding_planner.folded_state import grasp_conditions, lifting_conditions, solve_folded_state
-from folding_planner.errors import SolverError
 from folding_planner.state_solver import StripState, at_end, at_start, flat_state
 
 PHASES = ('forward', 'backward_a', 'backward_b')
