@@ -78,7 +78,7 @@ def make_node():
     from folding_executor.cell import build_cell, load_cell_config
     from folding_executor.execution import (
         FoldMonitor, solve_fold_joints, time_fold_motion, validate_fold_trajectory)
-    from folding_executor.placement import StripPlacement
+    from folding_executor.placement import StripPlacement, validate_placement
     from folding_interfaces.action import ExecuteFold
     from folding_interfaces.msg import ControllerStatus, FoldOutcome
     from folding_interfaces.msg import StripPlacement as StripPlacementMsg
@@ -194,6 +194,8 @@ def make_node():
         def fold(self, goal_handle, goal, result):
             strip = goal.strip
             placement = StripPlacement(strip.x, strip.y, strip.yaw, strip.length, strip.width)
+            limits = self.config['placement']
+            validate_placement(placement, limits['max_length'], limits['max_width'])
             eta_t = goal.eta_t
             if not eta_t > 0.0:
                 self.feedback(goal_handle, 'estimating')

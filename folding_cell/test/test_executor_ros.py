@@ -129,6 +129,20 @@ def test_unreachable_placement_is_refused_and_nothing_moves(probe):
     assert len(seen['trajectories']) == published
 
 
+@pytest.mark.parametrize('field, value, reason', [
+    ('width', math.nan, 'width must be a finite number'),
+    ('length', -1.0, 'length must be in'),
+])
+def test_bad_strip_is_refused_with_the_reason(probe, field, value, reason):
+    from action_msgs.msg import GoalStatus
+
+    _, _, seen = probe
+    published = len(seen['trajectories'])
+    status, result, _ = send(probe, fold_goal(**{field: value}))
+    assert status == GoalStatus.STATUS_ABORTED and reason in result.message
+    assert len(seen['trajectories']) == published
+
+
 def test_cancelled_fold_stops_the_arms_where_they_are(probe):
     from action_msgs.msg import GoalStatus
 
@@ -138,7 +152,8 @@ def test_cancelled_fold_stops_the_arms_where_they_are(probe):
     assert 'cancelled' in result.message
     # The stop is an empty trajectory; after it the joints hold still.
     spin_until(node, lambda: len(seen['trajectories'][-1].points) == 0, 10)
+    # Joint states already on their way when the stop arrived are skipped.
     count = len(seen['states'])
-    spin_until(node, lambda: len(seen['states']) >= count + 30, 10)
-    held = [s.position for s in seen['states'][count:]]
+    spin_until(node, lambda: len(seen['states']) >= count + 60, 10)
+    held = [s.position for s in seen['states'][count + 30:]]
     np.testing.assert_array_equal(held[0], held[-1])
