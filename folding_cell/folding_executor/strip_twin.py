@@ -77,9 +77,10 @@ def simulate_executed_fold(path, eta_m):
     return simulate_fold(path, eta_m)
 
 
-def strip_points_in_world(world_from_table, placement, x, y, lateral=0.0):
-    """World points of a strip shape given in the fold plane (for a marker)."""
-    u, v, e = strip_axes(placement.yaw)
-    origin = np.array([placement.x, placement.y, 0.0]) + lateral * v
+def strip_points_in_world(world_from_table, placement, x, y):
+    """World points of a strip shape given in the fold plane, along the strip's
+    centre line (for a marker)."""
+    u, _, e = strip_axes(placement.yaw)
+    origin = np.array([placement.x, placement.y, 0.0])
     table_points = origin + np.outer(x, u) + np.outer(y, e)
     return table_points @ world_from_table.rotation.T + world_from_table.translation

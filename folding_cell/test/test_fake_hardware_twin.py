@@ -10,7 +10,8 @@ from folding_executor.execution import plan_fold_motion, validate_fold_trajector
 from folding_executor.fake_hardware import FakeController, JointTrajectoryCommand, limits_from_cell
 from folding_executor.placement import StripPlacement, assign_grasps, grasp_poses
 from folding_executor.strip_twin import (
-    ExecutedFold, executed_fold_path, fold_plane_pose, resample_fold_path, simulate_executed_fold)
+    ExecutedFold, executed_fold_path, fold_plane_pose, resample_fold_path, simulate_executed_fold,
+    strip_points_in_world)
 from folding_executor.timing import JointLimits
 from folding_planner.errors import InvalidInputError
 from folding_planner.model import Y_REST
@@ -98,3 +99,15 @@ def test_twin_folded_along_the_executed_path_matches_the_offline_simulation(cell
     offline = simulate_fold(planned, eta_m)
     assert twin.touched and offline.touched
     assert abs(twin.displacement - offline.displacement) <= 1e-3
+
+
+def test_strip_shape_maps_back_onto_the_fold_plane(cell):
+    # strip_points_in_world is the placement mapping with theta dropped: its
+    # points, seen from the strip frame, have the fold-plane coordinates.
+    placement = StripPlacement(0.1, 0.2, 0.4, 1.0, 0.05)
+    x, y, _ = circular_fold_path(1.0, 7)
+    points = strip_points_in_world(cell.world_from_table, placement, x, y)
+    local = (points - cell.world_from_table.translation) @ cell.world_from_table.rotation
+    offset = local - [0.1, 0.2, 0.0]
+    np.testing.assert_allclose(offset @ [math.cos(0.4), math.sin(0.4), 0.0], x, atol=1e-12)
+    np.testing.assert_allclose(offset[:, 2], y, atol=1e-12)
