@@ -14,7 +14,8 @@ def config_dir():
         return _SOURCE_CONFIG
     try:
         return os.path.join(get_package_share_directory('folding_cell'), 'config')
-    except PackageNotFoundError:
+    except (PackageNotFoundError, OSError):
+        # OSError: AMENT_PREFIX_PATH unset, i.e. the workspace is not sourced.
         return _SOURCE_CONFIG
 
 
