@@ -174,7 +174,7 @@ def simulate_fold(trajectory, eta_m):
     while not touched and t < t_end:
         try:
             steps = follow(conditions, state, t, t_end, eta, name=f'simulation eta = {eta:g}',
-                           step=2.0, max_step=12.0, min_step=1e-3, newton_max_iter=10,
+                           step=2.0, max_step=12.0, min_step=0.05, newton_max_iter=6,
                            stop=lambda st: touch_point(st) is not None)
         except LimitPointError as exc:
             t, state = _jump(trajectory, poses, length, eta, mesh, exc.t, exc.last_state, t_end)

@@ -40,10 +40,10 @@ def test_any_trajectory_like_path_resampled_gives_the_same_displacement(circular
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(reason='the strip snaps in backward phase (a) (a limit point of eq. 9 along '
-                          'the pose path) and the snap lands it on the table before the touch '
-                          'point of (b): d(eta_t = eta_m) is a few mm, not 0; see '
-                          'folding_planner/README.md', strict=False)
+@pytest.mark.xfail(reason='the upper layer reaches the table in backward phase (a), before the '
+                          'touch point of (b) (from eta ~ 1e4 on through a snap, a limit point '
+                          'of eq. 9), and its contact then rolls: d(eta_t = eta_m) is 2-9 mm '
+                          '(-34 mm at 1e3), not 0; see folding_planner/README.md', strict=False)
 @pytest.mark.parametrize('eta', [1e3, 1e5])
 def test_material_folded_by_its_own_trajectory_lands_on_the_fixed_edge(eta):
     # Sect. 4.1: the displacement is zero when eta_t = eta_m
