@@ -213,3 +213,22 @@ def test_replay_selects_topics_and_loops(tmp_path):
     assert result.passes == 2 and result.interrupted
     assert received['/joint_states'] == [float(k % per_pass) for k in range(stop_after)]
     assert received['/fake_hardware/fold_outcome'] == []
+
+
+def test_record_for_a_duration_closes_the_bag_itself(tmp_path):
+    import json
+
+    path = tmp_path / 'timed.mcap'
+    recorder = cli('record', '--topics', '/joint_states', '/never_published', '--output',
+                   str(path), '--duration', '2', '--json')
+    publisher = source(-1)
+    out, err = recorder.communicate(timeout=PROCESS_TIMEOUT)
+    publisher.kill()
+    publisher.communicate(timeout=PROCESS_TIMEOUT)
+    assert recorder.returncode == 0, err
+    result = json.loads(out)
+    bag = read_bag(path)
+    assert not bag.truncated
+    assert result['message_count'] == bag.metadata['message_count'] == len(bag.messages) > 0
+    assert result['not_published'] == ['/never_published']
+    assert positions(bag) == [positions(bag)[0] + k for k in range(len(bag.messages))]

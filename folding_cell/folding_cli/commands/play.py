@@ -2,6 +2,7 @@
 
 import argparse
 import math
+import signal
 import sys
 
 from folding_recorder.mcap_bag import read_bag
@@ -29,12 +30,15 @@ def run(args):
 
     from folding_recorder.player import BagPlayer
 
-    # Ctrl-C should stop the replay between two messages, not tear the
-    # context down under a publish.
+    # Ctrl-C and SIGTERM end the replay between two messages (the way out of
+    # --loop), not by tearing the context down under a publish.
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node('fold_player')
+    previous = {}
     try:
         player = BagPlayer(node, bag, args.topics, rate=args.rate, loop=args.loop)
+        for number in (signal.SIGINT, signal.SIGTERM):
+            previous[number] = signal.signal(number, lambda *_: player.stop())
         if args.wait_for_subscribers is not None:
             player.wait_for_subscribers(args.wait_for_subscribers)
         with tqdm(total=len(player.messages), unit='msg', file=sys.stderr, disable=None,
@@ -43,24 +47,21 @@ def run(args):
                 if index == 0:
                     bar.reset()
                 bar.update(1)
-            try:
-                result = player.play(progress)
-                player.wait_for_acks(ACK_TIMEOUT_S)
-            except KeyboardInterrupt:
-                player.stop()
-                result = None
+            result = player.play(progress)
+        player.wait_for_acks(ACK_TIMEOUT_S)
     finally:
+        for number, handler in previous.items():
+            signal.signal(number, handler)
         node.destroy_node()
         rclpy.try_shutdown()
-    if result is None:
-        return 130
     return result.as_dict()
 
 
 def _human(result):
     counts = ', '.join(f'{topic} {count}' for topic, count in result['per_topic'].items())
     return (f'published {result["published"]} messages in {result["wall_time_s"]:.2f} s '
-            f'({result["passes"]} pass{"es" if result["passes"] != 1 else ""}): {counts}')
+            f'({result["passes"]} complete pass{"es" if result["passes"] != 1 else ""}'
+            f'{", stopped" if result["interrupted"] else ""}): {counts}')
 
 
 def register(subparsers, common):

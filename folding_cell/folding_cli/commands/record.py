@@ -23,7 +23,10 @@ def run(args):
     status = node.main(_ros_args(args, output))
     if status != 0:
         return status
-    return read_bag(output).summary().as_dict()
+    result = read_bag(output).summary().as_dict()
+    requested = args.topics or load_recorder_config()['topics']
+    result['not_published'] = [t for t in requested if t not in result['topics']]
+    return result
 
 
 def _human(result):
@@ -31,6 +34,8 @@ def _human(result):
              f'{result["duration_s"]:.2f} s, {result["size_bytes"]} bytes']
     for topic, info in result['topics'].items():
         lines.append(f'  {topic:45s} {info["type"]:40s} {info["message_count"]:6d}')
+    if result['not_published']:
+        lines.append(f'no publisher appeared on: {", ".join(result["not_published"])}')
     return '\n'.join(lines)
 
 
