@@ -8,3 +8,4 @@ fake_hardware:
     strip_length: 1.0          # [m] the twin strip's length
     twin_samples: 400          # poses of the executed grasp path the twin is folded along
     grasp_tolerance: 0.002     # [m] the gripper holds the flat edge when this close
+    speed_scale: 1.0           # pendant speed override 0..1 (0 pauses); settable while running

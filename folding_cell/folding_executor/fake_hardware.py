@@ -17,6 +17,10 @@ actuators: the commanded state is the state.
   Joints the trajectory does not name hold their positions.
 - After the last point the arms hold it; an empty trajectory stops the arms and
   holds them where they are (that is how a cancelled fold stops).
+- ``speed_scale`` is the speed override of an industrial arm's teach pendant:
+  trajectories run on a clock that advances at this fraction of wall time, so
+  at 0.5 every motion takes twice as long along the same path and 0 pauses it.
+  It can change at any moment, also in the middle of a motion.
 """
 
 import math
@@ -176,7 +180,8 @@ class FakeController:
 
     ``sample(now)`` gives the joint state at time ``now`` (seconds on any
     monotonic clock); ``command(trajectory, now)`` takes a new trajectory. Both
-    return the :class:`Status` when it changes, else None.
+    return the :class:`Status` when it changes, else None. ``speed_scale``
+    (0..1) is the pendant's speed override.
     """
 
     def __init__(self, joint_names, limits, initial_positions):
@@ -186,10 +191,24 @@ class FakeController:
         self._hold = (np.array(initial_positions, dtype=float), zeros, zeros)
         self._segments = None
         self.status = Status('idle', 'holding the initial posture')
+        self.speed_scale = 1.0
+        self._wall = None
+        self._time = 0.0
+
+    def _trajectory_time(self, now):
+        """The trajectories' clock at wall time ``now``: it runs at ``speed_scale``
+        (equal to ``now`` while the override stays at 1)."""
+        if self._wall is None:
+            self._time = now
+        else:
+            self._time += max(now - self._wall, 0.0) * self.speed_scale
+        self._wall = now
+        return self._time
 
     def command(self, trajectory, now):
         """Accept or reject ``trajectory`` (a :class:`JointTrajectoryCommand`)."""
-        position, velocity, acceleration = self.sample(now)[0]
+        now = self._trajectory_time(now)
+        position, velocity, acceleration = self._state_at(now)[0]
         if len(trajectory.times) == 0:
             self._hold = (position, np.zeros_like(position), np.zeros_like(position))
             self._segments = None
@@ -228,7 +247,14 @@ class FakeController:
         return now + times[:-1][moving], durations[moving], np.moveaxis(coefficients, 0, 1), end
 
     def sample(self, now):
-        """``((position, velocity, acceleration), status change or None)`` at ``now``."""
+        """``((position, velocity, acceleration), status change or None)`` at wall
+        time ``now``; rates are per wall-clock second, i.e. slowed by the override."""
+        (position, velocity, acceleration), change = self._state_at(self._trajectory_time(now))
+        scale = self.speed_scale
+        return (position, velocity * scale, acceleration * scale ** 2), change
+
+    def _state_at(self, now):
+        """State and status change at ``now`` on the trajectories' clock."""
         if self._segments is None:
             return self._hold, None
         starts, durations, coefficients, end_state = self._segments

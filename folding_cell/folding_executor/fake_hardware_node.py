@@ -35,7 +35,12 @@ PARAMETERS = (
     ParamSpec('grasp_tolerance', 2e-3,
               'how close to the flat edge the gripper must come for the twin to count it held [m]',
               min=1e-4, max=0.05),
+    ParamSpec('speed_scale', 1.0,
+              "speed override as on an industrial arm's teach pendant: trajectories run at this "
+              'fraction of their timing (0 pauses them); settable while running', min=0.0, max=1.0),
 )
+
+RUNTIME_PARAMETERS = ('speed_scale',)
 
 
 def trajectory_command(msg):
@@ -67,6 +72,7 @@ def make_node():
     import threading
 
     import numpy as np
+    from rcl_interfaces.msg import SetParametersResult
     from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
     from rclpy.node import Node
     from rclpy.qos import QoSDurabilityPolicy, QoSProfile
@@ -101,6 +107,7 @@ def make_node():
                 cell, JointLimits.from_config(self.config['joint_limits'], cell.joint_names),
                 self.params['limit_tolerance'], self.params['start_tolerance'])
             self.controller = FakeController(cell.joint_names, limits, cell.home)
+            self.controller.speed_scale = self.params['speed_scale']
             self.fk_data = cell.model.createData()
             self.placement = None
             self.holding_arm = None
@@ -117,22 +124,40 @@ def make_node():
             self.create_timer(1.0 / self.params['publish_rate'], self.publish_joint_states,
                               callback_group=group)
             self.publish_status(self.controller.status)
+            self.add_on_set_parameters_callback(self.on_set_parameters)
 
-        def now(self):
-            return self.get_clock().now().nanoseconds * 1e-9
+        def on_set_parameters(self, parameters):
+            specs = {spec.name: spec for spec in PARAMETERS}
+            for parameter in parameters:
+                if parameter.name not in RUNTIME_PARAMETERS:
+                    return SetParametersResult(
+                        successful=False,
+                        reason=f'{parameter.name} is read at start only; restart {NODE_NAME} to change it')
+                problem = specs[parameter.name].check(parameter.value)
+                if problem:
+                    return SetParametersResult(successful=False, reason=f'{parameter.name} {problem}')
+            for parameter in parameters:
+                self.params[parameter.name] = parameter.value
+                self.controller.speed_scale = float(parameter.value)
+                self.get_logger().info(f'speed override now {parameter.value:g}')
+            return SetParametersResult(successful=True)
 
-        def publish_status(self, status):
+        def publish_status(self, status, stamp=None):
             if status.state == 'rejected':
                 self.get_logger().warning(f'trajectory rejected: {status.message}')
             else:
                 self.get_logger().info(f'{status.state}: {status.message}')
+            stamp = stamp or self.get_clock().now()
             self.status_pub.publish(ControllerStatus(
-                stamp=self.get_clock().now().to_msg(), state=status.state, message=status.message))
+                stamp=stamp.to_msg(), state=status.state, message=status.message))
 
         def publish_joint_states(self):
-            (position, velocity, _), change = self.controller.sample(self.now())
+            # One clock reading for the sample and its stamp: the executor
+            # compares the stamp with the plan's timing (its path tolerance).
+            stamp = self.get_clock().now()
+            (position, velocity, _), change = self.controller.sample(stamp.nanoseconds * 1e-9)
             msg = JointState()
-            msg.header.stamp = self.get_clock().now().to_msg()
+            msg.header.stamp = stamp.to_msg()
             msg.name = list(self.controller.joint_names)
             msg.position = position.tolist()
             msg.velocity = velocity.tolist()
@@ -141,7 +166,7 @@ def make_node():
                 grasp = grasp_poses_of(self.cell, position, self.fk_data)[self.holding_arm]
                 self.recorded.append(fold_plane_pose(self.cell.world_from_table, self.placement, grasp))
             if change is not None:
-                self.publish_status(change)
+                self.publish_status(change, stamp)
                 if change.state == 'done' and self.recorded:
                     threading.Thread(target=self.fold_twin, args=(self.recorded, self.placement),
                                      daemon=True).start()
@@ -190,15 +215,18 @@ def make_node():
             self.marker_pub.publish(marker)
 
         def on_trajectory(self, msg):
+            # The status is stamped with the time the trajectory started: the
+            # origin of its time_from_start for anyone following it.
+            stamp = self.get_clock().now()
             try:
-                status = self.controller.command(trajectory_command(msg), self.now())
+                status = self.controller.command(trajectory_command(msg), stamp.nanoseconds * 1e-9)
             except TrajectoryRejected as reason:
                 status = Status('rejected', str(reason))
             if status.state == 'executing' and self.placement is not None:
                 self.recorded = []
             elif status.state != 'rejected':
                 self.recorded = None
-            self.publish_status(status)
+            self.publish_status(status, stamp)
 
     return FakeHardwareNode()
 
