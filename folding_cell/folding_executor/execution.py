@@ -9,8 +9,11 @@ what is wrong, so a refused fold publishes nothing.
 :class:`FoldMonitor` follows the executed motion from joint states: the grasp
 points by forward kinematics, their distance to the planned grasp path (the
 polyline through the planned grasp points), and the fold's phase and progress.
+:func:`largest_joint_deviation` is the path tolerance check in time: the
+measured joints against the trajectory's positions at the same instant.
 """
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -102,6 +105,26 @@ def plan_fold_motion(cell, config, placement, path, q_current):
     """Grasp poses, IK and timing of one fold starting from ``q_current``."""
     joints = solve_fold_joints(cell, config, placement, path, q_current)
     return time_fold_motion(cell, config, path, joints, q_current)
+
+
+def validate_target_material(eta_t):
+    """Refuse an ``eta_t`` that is neither a material to plan for nor 0 (estimate)."""
+    if not (math.isfinite(eta_t) and eta_t >= 0.0):
+        raise InvalidInputError(
+            f'eta_t must be a finite number > 0 [1/m^3], or 0 to estimate it from h_m; got {eta_t!r}')
+
+
+def planned_positions(trajectory, t):
+    """The trajectory's joint positions at time ``t``, held before its start and after its end."""
+    return np.array([np.interp(t, trajectory.time, column) for column in trajectory.q.T])
+
+
+def largest_joint_deviation(trajectory, t, q):
+    """``(deviation [rad], joint index)``: the joint of ``q`` furthest from where the
+    trajectory has it at time ``t``."""
+    error = np.abs(np.asarray(q, dtype=float) - planned_positions(trajectory, t))
+    joint = int(np.argmax(error))
+    return float(error[joint]), joint
 
 
 def distance_to_polyline(point, vertices):

@@ -14,9 +14,18 @@ trajectory. The strip's placement is published, latched, on
 ``/fake_hardware/fold_outcome`` that arrives after it (NaN when none does within
 ``outcome_timeout``). The cell's URDF is published once, latched, on
 ``/robot_description``.
+
+Faults end a fold with a message and leave the node ready for the next: a
+missing estimator or planner (``service_wait``), joint states older than
+``joint_state_timeout``, and arms that do not follow the plan: every measured
+joint within ``path_tolerance`` of the trajectory's position at the same time
+(the joint state's stamp counted from the controller's start, the stamp of its
+``executing`` status), as ros2_control's path constraints. With
+``record_bags`` each fold is recorded in one MCAP bag in ``bag_dir``.
 """
 
 import math
+import os
 import threading
 import time
 
@@ -41,11 +50,26 @@ PARAMETERS = (
     ParamSpec('outcome_timeout', 120.0,
               'longest wait after the motion for the fold outcome of the (fake) hardware; 0: none [s]',
               min=0.0, max=3600.0),
+    ParamSpec('service_wait', 2.0,
+              'a fold fails when the estimator or planner service is not found within this [s]',
+              min=0.1, max=60.0),
+    ParamSpec('path_tolerance', 0.05,
+              'abort when a measured joint is further than this from the planned trajectory at '
+              'the same time [rad]', min=1e-4, max=3.2),
+    ParamSpec('record_bags', False, 'record every fold in one MCAP bag (topics of config/recorder.yaml)'),
+    ParamSpec('bag_dir', '', 'where the bags go; empty: ~/.local/share/folding_cell/bags'),
 )
+
+DEFAULT_BAG_DIR = os.path.join('~', '.local', 'share', 'folding_cell', 'bags')
 
 
 class FoldAborted(FoldingCellError):
     """The fold stopped after the trajectory was published."""
+
+
+def service_owner(service_name):
+    """The node a service of the cell belongs to: ``/folding_planner/plan`` -> ``folding_planner``."""
+    return service_name.strip('/').split('/')[0]
 
 
 def joint_trajectory_msg(joint_names, trajectory):
@@ -77,7 +101,8 @@ def make_node():
     from folding_common.params import declare_parameters
     from folding_executor.cell import build_cell, load_cell_config
     from folding_executor.execution import (
-        FoldMonitor, solve_fold_joints, time_fold_motion, validate_fold_trajectory)
+        FoldMonitor, largest_joint_deviation, solve_fold_joints, time_fold_motion,
+        validate_fold_trajectory, validate_target_material)
     from folding_executor.placement import StripPlacement, validate_placement
     from folding_interfaces.action import ExecuteFold
     from folding_interfaces.msg import ControllerStatus, FoldOutcome
@@ -95,6 +120,9 @@ def make_node():
             self.busy = threading.Lock()
             self.state_lock = threading.Lock()
             self.joint_state = None
+            self.recorder = self.make_recorder() if self.params['record_bags'] else None
+            # The recorder's callbacks need a thread of their own while a fold blocks one.
+            self.executor_threads = 5 if self.recorder is not None else 4
             self.statuses = []
             self.outcomes = []
             inputs = ReentrantCallbackGroup()
@@ -118,13 +146,22 @@ def make_node():
                 goal_callback=self.on_goal, cancel_callback=lambda _goal: CancelResponse.ACCEPT,
                 callback_group=ReentrantCallbackGroup())
 
+        def make_recorder(self):
+            from folding_recorder.config import load_recorder_config, recorder_kwargs
+            from folding_recorder.recorder import FoldRecorder
+
+            return FoldRecorder(self, **recorder_kwargs(load_recorder_config()))
+
         def on_joint_state(self, msg):
             index = {name: k for k, name in enumerate(msg.name)}
             if not all(name in index for name in self.cell.joint_names):
                 return
+            if len(msg.position) != len(msg.name):
+                return
             q = np.array([msg.position[index[name]] for name in self.cell.joint_names])
+            stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
             with self.state_lock:
-                self.joint_state = (time.monotonic(), q)
+                self.joint_state = (time.monotonic(), q, stamp)
 
         def on_status(self, msg):
             with self.state_lock:
@@ -135,28 +172,49 @@ def make_node():
                 self.outcomes.append(msg)
 
         def on_goal(self, _goal):
-            return GoalResponse.REJECT if self.busy.locked() else GoalResponse.ACCEPT
+            # Claimed here, released when execute() returns: a second goal is
+            # refused from acceptance on, not only once the first one runs.
+            if self.busy.acquire(blocking=False):
+                return GoalResponse.ACCEPT
+            self.get_logger().warning('fold goal rejected: another fold is running (one at a time)')
+            return GoalResponse.REJECT
 
-        def current_q(self):
-            """The latest joint state, or an error when it is older than the timeout."""
+        def joint_sample(self):
+            """``(q, stamp)`` of the latest joint state, or an error when it is
+            older than ``joint_state_timeout`` (or none ever came)."""
             with self.state_lock:
                 state = self.joint_state
             timeout = self.params['joint_state_timeout']
-            if state is None or time.monotonic() - state[0] > timeout:
-                raise FoldAborted(f'no /joint_states for {timeout} s: is the arm controller running?')
-            return state[1]
+            if state is None:
+                raise FoldAborted(f'no /joint_states within joint_state_timeout {timeout} s: '
+                                  'is the arm controller running?')
+            age = time.monotonic() - state[0]
+            if age > timeout:
+                raise FoldAborted(f'/joint_states stale: the last one is {age:.2f} s old '
+                                  f'(joint_state_timeout {timeout} s); is the arm controller running?')
+            return state[1], state[2]
+
+        def current_q(self):
+            return self.joint_sample()[0]
 
         def wait_for_joint_state(self):
+            """The current joints; waits up to the timeout for a fresh joint state."""
             deadline = time.monotonic() + self.params['joint_state_timeout']
-            while self.joint_state is None and time.monotonic() < deadline:
+            while True:
+                try:
+                    return self.current_q()
+                except FoldAborted:
+                    if time.monotonic() > deadline:
+                        raise
                 time.sleep(0.01)
-            return self.current_q()
 
         def call(self, client, request, what):
             """A service call from inside the action's callback (another thread
             of the executor delivers the answer)."""
-            if not client.wait_for_service(timeout_sec=5.0):
-                raise FoldingCellError(f'{client.srv_name} is not available')
+            wait = self.params['service_wait']
+            if not client.wait_for_service(timeout_sec=wait):
+                raise FoldingCellError(f'{what}: {client.srv_name} is not available after {wait:g} s; '
+                                       f'is the {service_owner(client.srv_name)} node running?')
             done = threading.Event()
             future = client.call_async(request)
             future.add_done_callback(lambda _f: done.set())
@@ -176,13 +234,16 @@ def make_node():
             self.trajectory_pub.publish(JointTrajectory(joint_names=list(self.cell.joint_names)))
 
         def execute(self, goal_handle):
-            with self.busy:
+            try:
                 result = ExecuteFold.Result(displacement=math.nan)
                 try:
+                    self.start_bag(goal_handle)
                     self.fold(goal_handle, goal_handle.request, result)
                 except FoldingCellError as reason:
                     result.success, result.message = False, str(reason)
                     self.get_logger().warning(f'fold failed: {reason}')
+                finally:
+                    self.stop_bag(result)
                 if goal_handle.is_cancel_requested:
                     goal_handle.canceled()
                 elif result.success:
@@ -190,12 +251,31 @@ def make_node():
                 else:
                     goal_handle.abort()
                 return result
+            finally:
+                self.busy.release()
+
+        def start_bag(self, goal_handle):
+            if self.recorder is None:
+                return
+            from folding_recorder.recorder import default_bag_path
+
+            goal = goal_handle.request
+            directory = os.path.expanduser(self.params['bag_dir'] or DEFAULT_BAG_DIR)
+            self.recorder.start(default_bag_path(directory, 'fold'), custom_data={
+                'goal_id': bytes(goal_handle.goal_id.uuid).hex(), 'eta_t': goal.eta_t, 'h_m': goal.h_m,
+                'method': goal.method})
+
+        def stop_bag(self, result):
+            summary = self.recorder.stop() if self.recorder is not None else None
+            if summary is not None:
+                result.bag_path = summary.path
 
         def fold(self, goal_handle, goal, result):
             strip = goal.strip
             placement = StripPlacement(strip.x, strip.y, strip.yaw, strip.length, strip.width)
             limits = self.config['placement']
             validate_placement(placement, limits['max_length'], limits['max_width'])
+            validate_target_material(goal.eta_t)
             eta_t = goal.eta_t
             if not eta_t > 0.0:
                 self.feedback(goal_handle, 'estimating')
@@ -233,6 +313,18 @@ def make_node():
                 time.sleep(0.1)
             result.message += '; no fold outcome from the hardware'
 
+        def check_path_tolerance(self, trajectory, started, q, stamp):
+            """Abort when a joint is beyond ``path_tolerance`` from the plan at the
+            time of its measurement (``started``: the controller's start stamp)."""
+            t = stamp - started
+            deviation, joint = largest_joint_deviation(trajectory, t, q)
+            tolerance = self.params['path_tolerance']
+            if deviation > tolerance:
+                self.stop_arms()
+                raise FoldAborted(
+                    f'path tolerance exceeded: {self.cell.joint_names[joint]} is {deviation:.3f} rad '
+                    f'from the planned trajectory {t:.2f} s into the motion (path_tolerance '
+                    f'{tolerance:g} rad): the arms are not following; arms stopped')
 
         def follow(self, goal_handle, motion, result):
             """Publish the motion and watch it until the controller is done."""
@@ -243,24 +335,27 @@ def make_node():
             self.trajectory_pub.publish(joint_trajectory_msg(self.cell.joint_names, motion.trajectory))
             deadline = start + motion.trajectory.duration + self.params['execution_margin']
             period = 1.0 / self.params['monitor_rate']
-            accepted = False
+            started = None
             while True:
                 if goal_handle.is_cancel_requested:
                     self.stop_arms()
                     raise FoldAborted('cancelled: the arms were stopped where they were')
                 try:
-                    q = self.current_q()
-                except FoldAborted:
+                    q, stamp = self.joint_sample()
+                except FoldAborted as reason:
                     self.stop_arms()
-                    raise
+                    raise FoldAborted(f'{reason}; arms stopped') from None
                 phase, progress, deviation = monitor.update(q)
                 self.feedback(goal_handle, phase, progress, deviation)
                 with self.state_lock:
                     news, seen = self.statuses[seen:], len(self.statuses)
                 for status in news:
+                    accepted = started is not None
                     if status.state == 'rejected' and not accepted:
                         raise FoldAborted(f'the controller rejected the trajectory: {status.message}')
-                    accepted = accepted or status.state == 'executing'
+                    if status.state == 'executing' and not accepted:
+                        started = status.stamp.sec + 1e-9 * status.stamp.nanosec
+                        accepted = True
                     if accepted and status.state == 'done':
                         monitor.update(self.current_q())
                         result.success = True
@@ -271,6 +366,8 @@ def make_node():
                         return
                     if accepted and status.state == 'holding':
                         raise FoldAborted(f'the controller stopped: {status.message}')
+                if started is not None:
+                    self.check_path_tolerance(motion.trajectory, started, q, stamp)
                 if time.monotonic() > deadline:
                     self.stop_arms()
                     raise FoldAborted(f'the controller was not done {self.params["execution_margin"]} s '
@@ -279,6 +376,8 @@ def make_node():
 
         def destroy_node(self):
             self.action_server.destroy()
+            if self.recorder is not None:
+                self.recorder.destroy()
             super().destroy_node()
 
     return ExecutorNode()
@@ -286,5 +385,6 @@ def make_node():
 
 def main(argv=None):
     # The action's thread blocks while a fold runs; joint states, controller
-    # status, service answers and cancel requests need threads of their own.
+    # status, service answers and cancel requests need threads of their own
+    # (one more, executor_threads, for the recorder when it records).
     return run_node(make_node, NODE_NAME, PARAMETERS, argv, threads=4)
