@@ -93,6 +93,15 @@ def write_csv(result, path):
     return str(path)
 
 
+def read_csv(path):
+    """A map written by ``write_csv``."""
+    with open(path, newline='') as handle:
+        rows = list(csv.reader(handle))
+    eta_m = np.array([float(v) for v in rows[0][2:]])
+    return DisplacementMap(labels=[r[0] for r in rows[1:]], eta_t=[float(r[1]) for r in rows[1:]],
+                           eta_m=eta_m, d=np.array([[float(v) for v in r[2:]] for r in rows[1:]]))
+
+
 def table_1_side_by_side(length=1.0):
     """Table 1's fabrics: simulated d with the table's eta_t next to the measured d."""
     from folding_planner.simulation import simulate_fold

@@ -109,14 +109,10 @@ def trajectories_figure(output, etas=(1e3, 1e4, 1e5, 1e6), length=1.0):
     return _save(fig, output)
 
 
-def displacement_map_figure(output, result=None, csv_path=None):
-    """Fig. 8: d against eta_m per trajectory (left) and against eta_t per material (right)."""
+def displacement_map_figure(output, result):
+    """Fig. 8 from a ``DisplacementMap``: d against eta_m per trajectory (left) and
+    against eta_t per material (right)."""
     plt = _pyplot()
-    if result is None:
-        from folding_planner.displacement_map import compute_map, write_csv
-        result = compute_map()
-        if csv_path is not None:
-            write_csv(result, csv_path)
     d_mm = result.d * 1e3
     fig, (left, right) = plt.subplots(1, 2, figsize=(12, 4.5))
     bvp_rows = [i for i, label in enumerate(result.labels) if label not in ('linear', 'circular')]

@@ -39,6 +39,9 @@ from folding_planner.trajectories import Y_TOUCH
 # from the free-hinge lift to this height.
 START_LIFT = 0.02
 BISECTIONS = 6
+# Mesh of the simulation: coarser than a single state's (6): d changes by well
+# under a millimetre (checked against 6 and 12) and the map runs 1.5x faster.
+NODES_PER_CONTACT_LENGTH = 4.0
 # Samples past a limit point where a jump looks for the other branch.
 JUMP_OFFSETS = (0.5, 2.0, 6.0, 15.0)
 
@@ -158,7 +161,7 @@ def simulate_fold(trajectory, eta_m):
     eta = model.validate_eta(eta_m, 'eta_m')
     length = model.validate_length(getattr(trajectory, 'length', float('nan')))
     poses = _poses(trajectory)
-    mesh = uniform_mesh(length, eta)
+    mesh = uniform_mesh(length, eta, nodes_per_contact_length=NODES_PER_CONTACT_LENGTH)
     t_end = float(poses[0].size - 1)
     lifted = np.nonzero(poses[1] - model.Y_REST >= START_LIFT * length)[0]
     if lifted.size == 0:

@@ -28,8 +28,15 @@ def _trajectories(output):
 
 
 def _displacement_map(output):
+    """From the CSV of ``folding-cell displacement-map`` (the map takes minutes)."""
+    from folding_planner.displacement_map import read_csv
+    from folding_planner.errors import InvalidInputError
     from folding_planner.figures import displacement_map_figure
-    return displacement_map_figure(output)
+
+    csv_path = DEFAULT_DIR / 'displacement-map.csv'
+    if not csv_path.exists():
+        raise InvalidInputError(f'{csv_path} not found: run ./folding-cell displacement-map first')
+    return displacement_map_figure(output, read_csv(csv_path))
 
 
 FIGURES = {
