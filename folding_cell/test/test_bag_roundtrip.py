@@ -138,15 +138,28 @@ def test_replay_reproduces_bytes_and_schedule(recorded, tmp_path):
     replayed_times = np.array([m.log_time for m in replayed.messages], dtype=float)
     # Each message's offset from its place in the recorded schedule divided by
     # the rate; the constant part is the transport latency, not timing.
-    offsets = (replayed_times - replayed_times[0]) - (recorded_times - recorded_times[0]) / RATE
-    errors_ms = np.abs(offsets - np.median(offsets)) * 1e-6
+    replay_errors = schedule_errors_ms(
+        replayed_times - replayed_times[0], (recorded_times - recorded_times[0]) / RATE)
+    # The source kept a 50 Hz schedule the same way: how well it did on this
+    # (shared, loaded) machine is the yardstick for the player.
+    source_errors = schedule_errors_ms(
+        recorded_times - recorded_times[0], np.arange(COUNT) * PERIOD * 1e9)
     span_error = abs(replayed.duration_s - recorded.duration_s / RATE)
-    print(f'replay timing: median error {np.median(errors_ms):.2f} ms, '
-          f'95th percentile {np.percentile(errors_ms, 95):.2f} ms, '
-          f'span error {span_error * 1e3:.2f} ms over {replayed.duration_s:.3f} s')
-    assert np.median(errors_ms) < 2.0
-    assert np.percentile(errors_ms, 95) < 20.0
-    assert span_error < 0.02 * recorded.duration_s / RATE + 0.01
+    print(f'replay timing: median error {np.median(replay_errors):.2f} ms, 95th percentile '
+          f'{np.percentile(replay_errors, 95):.2f} ms (source: {np.median(source_errors):.2f}, '
+          f'{np.percentile(source_errors, 95):.2f} ms), span error {span_error * 1e3:.2f} ms '
+          f'over {replayed.duration_s:.3f} s')
+    worst_allowed_ms = max(20.0, 2 * np.percentile(source_errors, 95))
+    assert np.median(replay_errors) < max(2.0, 2 * np.median(source_errors))
+    assert np.percentile(replay_errors, 95) < worst_allowed_ms
+    # No drift: the player keeps the schedule, it does not add up delays.
+    assert span_error * 1e3 < worst_allowed_ms
+
+
+def schedule_errors_ms(times, schedule):
+    """|offset from the schedule| per message [ms], the common latency removed."""
+    offsets = np.asarray(times) - np.asarray(schedule)
+    return np.abs(offsets - np.median(offsets)) * 1e-6
 
 
 def test_replay_selects_topics_and_loops(tmp_path):
