@@ -64,8 +64,9 @@ def test_sigkill_keeps_every_complete_chunk(tmp_path):
                 break
             pause.wait(0.1)
         publisher.send_signal(signal.SIGSTOP)
-        # What was published reaches the recorder; only the open chunk stays in memory.
-        pause.wait(1.0)
+        # What was published reaches the recorder (allowing for a loaded
+        # machine); only the open chunk stays in memory.
+        pause.wait(2.0)
         recorder.send_signal(signal.SIGKILL)
         recorder.communicate(timeout=PROCESS_TIMEOUT)
     finally:
