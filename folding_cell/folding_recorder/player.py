@@ -49,13 +49,6 @@ class BagPlayer:
             for topic in selected}
         self._stop = threading.Event()
 
-    @property
-    def duration_s(self):
-        """Wall time of one pass at the chosen rate."""
-        if not self.messages:
-            return 0.0
-        return (self.messages[-1].log_time - self.messages[0].log_time) * 1e-9 / self.rate
-
     def wait_for_subscribers(self, timeout_s):
         """Wait until every topic has a subscriber (or the timeout); True if all do."""
         deadline = time.monotonic() + timeout_s

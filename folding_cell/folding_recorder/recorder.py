@@ -83,10 +83,6 @@ class FoldRecorder:
                                         callback_group=self._group)
 
     @property
-    def recording(self):
-        return self._writer is not None
-
-    @property
     def subscribed_topics(self):
         return tuple(self._subscriptions)
 
