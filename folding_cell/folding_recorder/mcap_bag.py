@@ -98,7 +98,10 @@ class BagWriter:
     def __init__(self, path, chunk_size, custom_data=None):
         self.path = os.fspath(path)
         self._custom_data = {str(k): str(v) for k, v in (custom_data or {}).items()}
-        self._stream = _FlushedFile(self.path)
+        try:
+            self._stream = _FlushedFile(self.path)
+        except OSError as exc:
+            raise BagError(f'cannot write {self.path}: {exc.strerror}') from None
         self._writer = Writer(self._stream, chunk_size=chunk_size,
                               compression=CompressionType.NONE)
         self._writer.start(profile=PROFILE,
@@ -251,7 +254,11 @@ def _resolve_path(path):
 def read_bag(path):
     """Read a bag, up to its last complete record if its writer was killed."""
     path = _resolve_path(path)
-    with open(path, 'rb') as stream:
+    try:
+        stream = open(path, 'rb')
+    except OSError as exc:
+        raise BagError(f'cannot read {path}: {exc.strerror}') from None
+    with stream:
         if stream.read(len(_MAGIC)) != _MAGIC:
             raise BagError(f'{path} is not an MCAP file')
         stream.seek(0)

@@ -44,8 +44,12 @@ def make_node():
                     discovery_period=params['discovery_period'])
             except BagError as exc:
                 raise ParameterFileError(f'parameter "topics": {exc}') from None
-            self.path = params['output'] or default_bag_path(params['output_dir'], 'recording')
-            self.recorder.start(self.path)
+            try:
+                self.path = (params['output']
+                             or default_bag_path(params['output_dir'], 'recording'))
+                self.recorder.start(self.path)
+            except BagError as exc:
+                raise ParameterFileError(str(exc)) from None
             self.get_logger().info(f'recording {", ".join(self.recorder.topics)} to {self.path}')
             if params['duration'] > 0.0:
                 self.create_timer(params['duration'], self.finish)

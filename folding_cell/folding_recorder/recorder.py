@@ -56,7 +56,10 @@ def _resolve(node, topic):
 
 def default_bag_path(directory, prefix='fold'):
     """``DIR/PREFIX_YYYYmmddTHHMMSS_ffffff.mcap`` in UTC, the directory created."""
-    os.makedirs(directory, exist_ok=True)
+    try:
+        os.makedirs(directory, exist_ok=True)
+    except OSError as exc:
+        raise BagError(f'cannot create the bag directory {directory}: {exc.strerror}') from None
     stamp = datetime.datetime.now(datetime.timezone.utc).strftime('%Y%m%dT%H%M%S_%f')
     return os.path.join(directory, f'{prefix}_{stamp}.mcap')
 
