@@ -127,15 +127,12 @@ def make_node():
             self.add_on_set_parameters_callback(self.on_set_parameters)
 
         def on_set_parameters(self, parameters):
-            specs = {spec.name: spec for spec in PARAMETERS}
+            # Type and range were checked by rclpy against the declared descriptors.
             for parameter in parameters:
                 if parameter.name not in RUNTIME_PARAMETERS:
                     return SetParametersResult(
                         successful=False,
                         reason=f'{parameter.name} is read at start only; restart {NODE_NAME} to change it')
-                problem = specs[parameter.name].check(parameter.value)
-                if problem:
-                    return SetParametersResult(successful=False, reason=f'{parameter.name} {problem}')
             for parameter in parameters:
                 self.params[parameter.name] = parameter.value
                 self.controller.speed_scale = float(parameter.value)

@@ -314,8 +314,9 @@ def make_node():
             result.message += '; no fold outcome from the hardware'
 
         def check_path_tolerance(self, trajectory, started, q, stamp):
-            """Abort when a joint is beyond ``path_tolerance`` from the plan at the
-            time of its measurement (``started``: the controller's start stamp)."""
+            """The largest joint deviation from the plan at the time of the
+            measurement (``started``: the controller's start stamp); aborts when
+            it is beyond ``path_tolerance``."""
             t = stamp - started
             deviation, joint = largest_joint_deviation(trajectory, t, q)
             tolerance = self.params['path_tolerance']
@@ -325,6 +326,7 @@ def make_node():
                     f'path tolerance exceeded: {self.cell.joint_names[joint]} is {deviation:.3f} rad '
                     f'from the planned trajectory {t:.2f} s into the motion (path_tolerance '
                     f'{tolerance:g} rad): the arms are not following; arms stopped')
+            return deviation
 
         def follow(self, goal_handle, motion, result):
             """Publish the motion and watch it until the controller is done."""
@@ -336,6 +338,7 @@ def make_node():
             deadline = start + motion.trajectory.duration + self.params['execution_margin']
             period = 1.0 / self.params['monitor_rate']
             started = None
+            tracking = 0.0
             while True:
                 if goal_handle.is_cancel_requested:
                     self.stop_arms()
@@ -362,12 +365,13 @@ def make_node():
                         result.duration = time.monotonic() - start
                         result.max_path_deviation = monitor.max_deviation
                         result.message = (f'folded in {result.duration:.1f} s; largest grasp path '
-                                          f'deviation {1e3 * monitor.max_deviation:.3f} mm')
+                                          f'deviation {1e3 * monitor.max_deviation:.3f} mm, largest '
+                                          f'joint deviation from the plan in time {tracking:.4f} rad')
                         return
                     if accepted and status.state == 'holding':
                         raise FoldAborted(f'the controller stopped: {status.message}')
                 if started is not None:
-                    self.check_path_tolerance(motion.trajectory, started, q, stamp)
+                    tracking = max(tracking, self.check_path_tolerance(motion.trajectory, started, q, stamp))
                 if time.monotonic() > deadline:
                     self.stop_arms()
                     raise FoldAborted(f'the controller was not done {self.params["execution_margin"]} s '

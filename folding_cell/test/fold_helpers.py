@@ -1,0 +1,103 @@
+"""Helpers for the reliability tests: short folds sent to a cell started as
+separate processes, over real DDS."""
+
+import math
+import time
+
+import rclpy
+
+# A short narrow strip and the circular baseline: a fold of a few seconds whose
+# path does not depend on the material. 0.25 m: every placement of
+# SHORT_PLACEMENTS times and solves (checked offline with plan_fold_motion).
+SHORT_LENGTH = 0.25
+SHORT_PLACEMENTS = {'x': (0.2, 0.4), 'y': (-0.6, -0.3), 'yaw': (math.pi / 2 - 0.3, math.pi / 2 + 0.3)}
+TWIN = {'fake_hardware': [('strip_length', repr(SHORT_LENGTH)), ('eta_m', '1000.0')]}
+
+
+def _plan_fold():
+    from folding_interfaces.srv import PlanFold
+
+    return PlanFold
+
+
+def _estimate_material():
+    from folding_interfaces.srv import EstimateMaterial
+
+    return EstimateMaterial
+
+
+PLANNER = (_plan_fold, '/folding_planner/plan')
+ESTIMATOR = (_estimate_material, '/material_estimator/estimate')
+
+
+def short_goal(x=0.3, y=-0.45, yaw=math.pi / 2, length=SHORT_LENGTH, width=0.05, eta_t=1.0e5,
+               h_m=0.0, method='circular'):
+    from folding_interfaces.action import ExecuteFold
+    from folding_interfaces.msg import StripPlacement
+
+    return ExecuteFold.Goal(strip=StripPlacement(x=x, y=y, yaw=yaw, length=length, width=width),
+                            eta_t=eta_t, h_m=h_m, method=method)
+
+
+def spin_until(node, condition, timeout, what='condition'):
+    deadline = time.monotonic() + timeout
+    while not condition():
+        if time.monotonic() > deadline:
+            raise TimeoutError(f'{what}: not reached within {timeout} s')
+        rclpy.spin_once(node, timeout_sec=0.02)
+
+
+class FoldProbe:
+    """The test's own node: an ExecuteFold client and the phases it sees."""
+
+    def __init__(self, name, services=(PLANNER,)):
+        """``services``: (type, name) of the services the cell's folds need, waited
+        for so that a fold does not start before the planner has come up."""
+        from rclpy.action import ActionClient
+
+        from folding_interfaces.action import ExecuteFold
+
+        self.node = rclpy.create_node(name)
+        self.client = ActionClient(self.node, ExecuteFold, '/folding_executor/execute_fold')
+        if not self.client.wait_for_server(timeout_sec=60):
+            raise TimeoutError('no /folding_executor/execute_fold server after 60 s')
+        for srv_type, srv_name in services:
+            client = self.node.create_client(srv_type(), srv_name)
+            if not client.wait_for_service(timeout_sec=60):
+                raise TimeoutError(f'no {srv_name} after 60 s')
+            self.node.destroy_client(client)
+
+    def send(self, goal, phases=None):
+        """Send ``goal``; the goal handle (``accepted`` False when rejected).
+        ``phases`` collects the feedback phases, each once, in order."""
+        def on_feedback(message):
+            if phases is not None and (not phases or phases[-1] != message.feedback.phase):
+                phases.append(message.feedback.phase)
+
+        sent = self.client.send_goal_async(goal, feedback_callback=on_feedback)
+        spin_until(self.node, sent.done, 30, 'goal response')
+        return sent.result()
+
+    def result(self, handle, timeout=120):
+        """``(status, result)`` of an accepted goal."""
+        done = handle.get_result_async()
+        spin_until(self.node, done.done, timeout, 'fold result')
+        return done.result().status, done.result().result
+
+    def fold(self, goal, timeout=120):
+        handle = self.send(goal)
+        assert handle.accepted, 'the executor rejected the goal'
+        return self.result(handle, timeout)
+
+    def destroy(self):
+        self.client.destroy()
+        self.node.destroy_node()
+
+
+def rss_kib(pid):
+    """Resident set size of process ``pid`` [KiB] (VmRSS of /proc/PID/status)."""
+    with open(f'/proc/{pid}/status', encoding='ascii') as status:
+        for line in status:
+            if line.startswith('VmRSS:'):
+                return int(line.split()[1])
+    raise RuntimeError(f'no VmRSS for process {pid}')
