@@ -26,6 +26,7 @@ setup(
             'material_estimator = material_estimator.node:main',
             'folding_executor = folding_executor.node:main',
             'fake_hardware = folding_executor.fake_hardware_node:main',
+            'fold_recorder = folding_recorder.node:main',
         ],
     },
 )
