@@ -85,7 +85,8 @@ def make_node():
     from geometry_msgs.msg import Point
     from visualization_msgs.msg import Marker
 
-    from folding_executor.cell import build_cell, grasp_poses_of, load_cell_config
+    from folding_executor.cell import grasp_poses_of
+    from folding_executor.execution import load_checked_cell
     from folding_executor.fake_hardware import FakeController, Status, TrajectoryRejected, limits_from_cell
     from folding_executor.placement import StripPlacement, assign_grasps
     from folding_executor.strip_twin import (
@@ -101,8 +102,8 @@ def make_node():
         def __init__(self):
             super().__init__(NODE_NAME)
             self.params = declare_parameters(self, PARAMETERS)
-            self.config = load_cell_config(self.params['cell_config'] or None)
-            self.cell = cell = build_cell(self.config)
+            self.config, self.cell = load_checked_cell(self.params['cell_config'] or None)
+            cell = self.cell
             limits = limits_from_cell(
                 cell, JointLimits.from_config(self.config['joint_limits'], cell.joint_names),
                 self.params['limit_tolerance'], self.params['start_tolerance'])

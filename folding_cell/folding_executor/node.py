@@ -99,9 +99,8 @@ def make_node():
     from trajectory_msgs.msg import JointTrajectory
 
     from folding_common.params import declare_parameters
-    from folding_executor.cell import build_cell, load_cell_config
     from folding_executor.execution import (
-        FoldMonitor, largest_joint_deviation, solve_fold_joints, time_fold_motion,
+        FoldMonitor, largest_joint_deviation, load_checked_cell, solve_fold_joints, time_fold_motion,
         validate_fold_trajectory, validate_target_material)
     from folding_executor.placement import StripPlacement, validate_placement
     from folding_interfaces.action import ExecuteFold
@@ -115,8 +114,7 @@ def make_node():
         def __init__(self):
             super().__init__(NODE_NAME)
             self.params = declare_parameters(self, PARAMETERS)
-            self.config = load_cell_config(self.params['cell_config'] or None)
-            self.cell = build_cell(self.config)
+            self.config, self.cell = load_checked_cell(self.params['cell_config'] or None)
             self.busy = threading.Lock()
             self.state_lock = threading.Lock()
             self.joint_state = None
