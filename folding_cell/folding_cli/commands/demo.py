@@ -3,7 +3,8 @@
 Brings up every node (the fake hardware's strip twin gets the true material
 ``--eta-m``), waits until the cell's interface is up, sends a fold with the
 operator's measured ``--h-m`` (so the executor asks the estimator for the
-category), prints the report and stops the cell. Defaults: Table 1's denim,
+category), records the fold as an MCAP bag, prints the report and stops the
+cell. Defaults: Table 1's denim,
 h_m = 22 mm measured, true eta_m = 7.7e4 1/m^3.
 """
 
@@ -26,6 +27,9 @@ def run(args):
     log_path = os.path.abspath(os.path.join('log', f'demo-{time.strftime("%Y%m%d-%H%M%S")}.log'))
     overrides = {'fake_hardware': [('eta_m', repr(float(args.eta_m))),
                                    ('strip_length', repr(float(strip['length'])))]}
+    if not args.no_bag:
+        overrides['folding_executor'] = [('record_bags', 'true'),
+                                         ('bag_dir', os.path.abspath(args.bag_dir))]
     say = (lambda text: None) if args.json else (lambda text: print(text, file=sys.stderr))
     with open(log_path, 'w', encoding='utf-8') as log:
         cell = CellProcesses(overrides=overrides, stdout=log)
@@ -83,5 +87,8 @@ def register(subparsers, common):
                         help='true eta of the fake hardware\'s strip [1/m^3] (default 7.7e4)')
     parser.add_argument('--ready-timeout', type=float, default=90.0,
                         help='seconds to wait for the cell to come up (default 90)')
+    parser.add_argument('--bag-dir', default='bags',
+                        help='where the fold\'s MCAP bag goes (default ./bags)')
+    parser.add_argument('--no-bag', action='store_true', help='do not record the fold')
     add_strip_arguments(parser)
     parser.set_defaults(func=run)
