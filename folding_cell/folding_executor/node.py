@@ -24,6 +24,7 @@ joint within ``path_tolerance`` of the trajectory's position at the same time
 ``record_bags`` each fold is recorded in one MCAP bag in ``bag_dir``.
 """
 
+import collections
 import math
 import os
 import threading
@@ -65,6 +66,31 @@ DEFAULT_BAG_DIR = os.path.join('~', '.local', 'share', 'folding_cell', 'bags')
 
 class FoldAborted(FoldingCellError):
     """The fold stopped after the trajectory was published."""
+
+
+class MessageLog:
+    """The latest messages of a topic, numbered from the first: a reader asks for
+    those after the count it saw. Old ones are dropped, a cell runs for hours."""
+
+    def __init__(self, keep=64):
+        self._messages = collections.deque(maxlen=keep)
+        self._count = 0
+        self._lock = threading.Lock()
+
+    def append(self, message):
+        with self._lock:
+            self._messages.append(message)
+            self._count += 1
+
+    def count(self):
+        with self._lock:
+            return self._count
+
+    def since(self, seen):
+        """``(messages after the first seen ones, count so far)``."""
+        with self._lock:
+            new = min(self._count - seen, len(self._messages))
+            return list(self._messages)[len(self._messages) - new:] if new > 0 else [], self._count
 
 
 def service_owner(service_name):
@@ -121,8 +147,8 @@ def make_node():
             self.recorder = self.make_recorder() if self.params['record_bags'] else None
             # The recorder's callbacks need a thread of their own while a fold blocks one.
             self.executor_threads = 5 if self.recorder is not None else 4
-            self.statuses = []
-            self.outcomes = []
+            self.statuses = MessageLog()
+            self.outcomes = MessageLog()
             inputs = ReentrantCallbackGroup()
             self.create_subscription(JointState, '/joint_states', self.on_joint_state, 10,
                                      callback_group=inputs)
@@ -162,12 +188,10 @@ def make_node():
                 self.joint_state = (time.monotonic(), q, stamp)
 
         def on_status(self, msg):
-            with self.state_lock:
-                self.statuses.append(msg)
+            self.statuses.append(msg)
 
         def on_outcome(self, msg):
-            with self.state_lock:
-                self.outcomes.append(msg)
+            self.outcomes.append(msg)
 
         def on_goal(self, _goal):
             # Claimed here, released when execute() returns: a second goal is
@@ -290,8 +314,7 @@ def make_node():
             joints = solve_fold_joints(self.cell, self.config, placement, path, q_current)
             self.feedback(goal_handle, 'timing')
             motion = time_fold_motion(self.cell, self.config, path, joints, q_current)
-            with self.state_lock:
-                outcomes_seen = len(self.outcomes)
+            outcomes_seen = self.outcomes.count()
             self.strip_pub.publish(strip)
             self.follow(goal_handle, motion, result)
             self.await_outcome(goal_handle, outcomes_seen, result)
@@ -300,8 +323,7 @@ def make_node():
             """The displacement the hardware reports for this fold, if it does."""
             deadline = time.monotonic() + self.params['outcome_timeout']
             while time.monotonic() < deadline and not goal_handle.is_cancel_requested:
-                with self.state_lock:
-                    news = self.outcomes[seen:]
+                news = self.outcomes.since(seen)[0]
                 if news:
                     outcome = news[-1]
                     if outcome.valid:
@@ -329,8 +351,7 @@ def make_node():
         def follow(self, goal_handle, motion, result):
             """Publish the motion and watch it until the controller is done."""
             monitor = FoldMonitor(self.cell, motion)
-            with self.state_lock:
-                seen = len(self.statuses)
+            seen = self.statuses.count()
             start = time.monotonic()
             self.trajectory_pub.publish(joint_trajectory_msg(self.cell.joint_names, motion.trajectory))
             deadline = start + motion.trajectory.duration + self.params['execution_margin']
@@ -348,8 +369,7 @@ def make_node():
                     raise FoldAborted(f'{reason}; arms stopped') from None
                 phase, progress, deviation = monitor.update(q)
                 self.feedback(goal_handle, phase, progress, deviation)
-                with self.state_lock:
-                    news, seen = self.statuses[seen:], len(self.statuses)
+                news, seen = self.statuses.since(seen)
                 for status in news:
                     accepted = started is not None
                     if status.state == 'rejected' and not accepted:
