@@ -40,7 +40,10 @@ class CheckedMaterial:
 def material_grid(eta_min, eta_max, per_decade):
     """Log-spaced materials from eta_max down to eta_min (both included)."""
     count = max(2, int(math.ceil(math.log10(eta_max / eta_min) * per_decade)) + 1)
-    return np.logspace(math.log10(eta_max), math.log10(eta_min), count)
+    grid = np.logspace(math.log10(eta_max), math.log10(eta_min), count)
+    # The range's own ends exactly, not their round trip through log10.
+    grid[0], grid[-1] = eta_max, eta_min
+    return grid
 
 
 def design_categories(eta_min, eta_max, max_displacement, length=1.0, method='bvp',
