@@ -12,7 +12,8 @@ grasp path executed by each trajectory is recorded; when the trajectory is done,
 a strip of the true ``eta_m`` and ``strip_length`` is folded along it (eq. 9, in
 a thread of its own) and the outcome is published, latched, on
 ``/fake_hardware/fold_outcome`` (``FoldOutcome``), the strip's shape at the
-touch on ``/fake_hardware/strip`` (``visualization_msgs/Marker``).
+touch on ``/fake_hardware/strip_marker`` (``visualization_msgs/Marker``, a topic
+the recorder records by default).
 """
 
 from folding_common.node_runner import run_node
@@ -114,7 +115,7 @@ def make_node():
             self.holding_arm = None
             self.recorded = None
             self.outcome_pub = self.create_publisher(FoldOutcome, '~/fold_outcome', latched)
-            self.marker_pub = self.create_publisher(Marker, '~/strip', latched)
+            self.marker_pub = self.create_publisher(Marker, '~/strip_marker', latched)
             group = MutuallyExclusiveCallbackGroup()
             self.create_subscription(StripPlacementMsg, '/folding_executor/strip', self.on_placement,
                                      latched, callback_group=group)
