@@ -266,6 +266,8 @@ def make_node():
                     self.get_logger().warning(f'fold failed: {reason}')
                 finally:
                     self.stop_bag(result)
+                if result.success:
+                    self.get_logger().info(f'fold succeeded: {result.message}')
                 if goal_handle.is_cancel_requested:
                     goal_handle.canceled()
                 elif result.success:

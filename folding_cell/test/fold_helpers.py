@@ -81,7 +81,10 @@ class FoldProbe:
     def result(self, handle, timeout=120):
         """``(status, result)`` of an accepted goal."""
         done = handle.get_result_async()
-        spin_until(self.node, done.done, timeout, 'fold result')
+        try:
+            spin_until(self.node, done.done, timeout, 'fold result')
+        except TimeoutError as reason:
+            raise TimeoutError(f'{reason}; the goal\'s last status seen by the client: {handle.status}') from None
         return done.result().status, done.result().result
 
     def fold(self, goal, timeout=120):
