@@ -55,19 +55,46 @@ def send_fold(strip, eta_t=0.0, h_m=0.0, method='', server_timeout=10.0, progres
         handle = _spin_until(node, sent, server_timeout, 'goal acceptance')
         if not handle.accepted:
             raise FoldClientError('the executor rejected the fold goal (another fold running?)')
-        result_future = handle.get_result_async()
         try:
-            while not result_future.done():
-                rclpy.spin_once(node, timeout_sec=0.1)
+            response = wait_for_result(node, handle)
         except KeyboardInterrupt:
             print('\nfold: cancelling; the arms stop where they are', file=sys.stderr)
             _spin_until(node, handle.cancel_goal_async(), 10.0, 'cancellation')
-            _spin_until(node, result_future, 30.0, 'the cancelled result')
-        return result_dict(result_future.result().result)
+            response = wait_for_result(node, handle, timeout=30.0)
+        return result_dict(response.result)
     finally:
         bar.close()
         node.destroy_node()
         rclpy.try_shutdown()
+
+
+def wait_for_result(node, handle, timeout=None, grace=2.0):
+    """The result response of an accepted goal.
+
+    The goal status topic and the result service are separate DDS entities; a
+    result response can be lost while the status says the goal has ended. Once
+    the status is terminal and no result came within ``grace`` seconds, the
+    result is requested again (the server keeps it for its result timeout).
+    """
+    import rclpy
+    from action_msgs.msg import GoalStatus
+
+    terminal = (GoalStatus.STATUS_SUCCEEDED, GoalStatus.STATUS_CANCELED, GoalStatus.STATUS_ABORTED)
+    future = handle.get_result_async()
+    start = time.monotonic()
+    ended_at = None
+    while not future.done():
+        now = time.monotonic()
+        if timeout is not None and now - start > timeout:
+            raise FoldClientError(f'no fold result within {timeout:g} s (last goal status: '
+                                  f'{handle.status})')
+        if handle.status in terminal:
+            ended_at = ended_at or now
+            if now - ended_at > grace:
+                future = handle.get_result_async()
+                ended_at = now
+        rclpy.spin_once(node, timeout_sec=0.1)
+    return future.result()
 
 
 def _spin_until(node, future, timeout, what):

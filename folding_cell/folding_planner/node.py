@@ -9,7 +9,8 @@ the serving thread (milliseconds). A new one is planned in a process pool (the
 BVP continuation is CPU-bound Python: threads would share one core through
 the GIL); the serving thread waits on it without holding the GIL, so cached
 requests stay fast while new ones compute. Identical new requests arriving
-together share one computation.
+together share one computation. The request queue is deeper than the
+services default of 10, so a burst of requests is queued, not dropped.
 """
 
 import threading
@@ -29,7 +30,26 @@ PARAMETERS = (
               min=2, max=256),
     ParamSpec('library_dir', '', 'trajectory library directory; empty = ~/.cache/folding_cell'),
     ParamSpec('use_library', True, 'answer from and add to the trajectory library'),
+    ParamSpec('request_queue_depth', 256,
+              'requests queued before DDS drops any (services default to 10)', min=10, max=10000),
 )
+
+
+def service_qos(depth):
+    """Reliable, volatile like the services default, but deep enough for bursts."""
+    from rclpy.qos import QoSProfile, qos_profile_services_default
+
+    return QoSProfile(history=qos_profile_services_default.history, depth=depth,
+                      reliability=qos_profile_services_default.reliability,
+                      durability=qos_profile_services_default.durability)
+
+
+def ignore_interrupts():
+    """Worker initializer: Ctrl-C and the bring-up's SIGINT reach the whole
+    process group; the node shuts its pool down, the workers must not die first."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def plan_into_library(root, eta_t, length, method, use_library):
@@ -80,11 +100,13 @@ def make_node():
                             if self.params['library_dir'] else TrajectoryLibrary.default())
             # rclpy's DDS threads must not be forked: workers are spawned.
             self.pool = ProcessPoolExecutor(self.params['planning_processes'],
-                                            mp_context=multiprocessing.get_context('spawn'))
+                                            mp_context=multiprocessing.get_context('spawn'),
+                                            initializer=ignore_interrupts)
             self.pending = {}
             self.pending_lock = threading.Lock()
             self.result_pub = self.create_publisher(FoldTrajectory, '~/plan_result', 10)
             self.create_service(PlanFold, '~/plan', self.on_plan,
+                                qos_profile=service_qos(self.params['request_queue_depth']),
                                 callback_group=ReentrantCallbackGroup())
 
         def plan(self, eta_t, length, method):

@@ -79,13 +79,11 @@ class FoldProbe:
         return sent.result()
 
     def result(self, handle, timeout=120):
-        """``(status, result)`` of an accepted goal."""
-        done = handle.get_result_async()
-        try:
-            spin_until(self.node, done.done, timeout, 'fold result')
-        except TimeoutError as reason:
-            raise TimeoutError(f'{reason}; the goal\'s last status seen by the client: {handle.status}') from None
-        return done.result().status, done.result().result
+        """``(status, result)`` of an accepted goal (the operator client's wait)."""
+        from folding_cli.fold_client import wait_for_result
+
+        response = wait_for_result(self.node, handle, timeout=timeout)
+        return response.status, response.result
 
     def fold(self, goal, timeout=120):
         handle = self.send(goal)

@@ -19,13 +19,14 @@ def start_nodes(*names, overrides=None):
     return CellProcesses(nodes=names, overrides=overrides or {}).start()
 
 
-def serve(node_name, srv_type, srv_name, probe_name):
+def serve(node_name, srv_type, srv_name, probe_name, qos_profile=None):
     """Start ``node_name`` and yield (test node, client of ``srv_name``); a
     module fixture body. The node must stop cleanly afterwards."""
     cell = start_nodes(node_name)
     rclpy.init()
     node = rclpy.create_node(probe_name)
-    client = node.create_client(srv_type, srv_name)
+    client = (node.create_client(srv_type, srv_name) if qos_profile is None
+              else node.create_client(srv_type, srv_name, qos_profile=qos_profile))
     assert client.wait_for_service(timeout_sec=60.0), f'{srv_name} did not come up'
     yield node, client
     node.destroy_node()

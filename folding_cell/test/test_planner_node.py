@@ -15,7 +15,11 @@ pytestmark = pytest.mark.ros
 def planner():
     from folding_interfaces.srv import PlanFold
 
-    yield from serve('folding_planner', PlanFold, '/folding_planner/plan', 'planner_probe')
+    from folding_planner.node import service_qos
+
+    # The client's response queue must hold a burst of answers, as the server's does.
+    yield from serve('folding_planner', PlanFold, '/folding_planner/plan', 'planner_probe',
+                     qos_profile=service_qos(256))
 
 
 def plan_request(eta_t, length=1.0, method=''):
@@ -54,7 +58,7 @@ numbers = st.one_of(st.just(float('nan')), st.just(float('inf')), st.just(-float
 @settings(max_examples=30, deadline=None,
           suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(eta_t=st.one_of(numbers, st.just(1e5)), length=st.one_of(numbers, st.just(1.0)),
-       method=st.sampled_from(['', 'bvp', 'linear', 'circular', 'spline', 'BVP', '\x00', ' ']))
+       method=st.sampled_from(['', 'bvp', 'linear', 'circular', 'spline', 'BVP', 'bvp ', ' ']))
 def test_bad_requests_get_success_false_with_a_reason(planner, eta_t, length, method):
     node, client = planner
     valid_eta = eta_t == 1e5

@@ -32,7 +32,10 @@ class PlannerSession:
                                   stdout=open(os.devnull, 'w')).start()
         rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
         self.node = rclpy.create_node('planner_bench')
-        self.client = self.node.create_client(PlanFold, '/folding_planner/plan')
+        from folding_planner.node import service_qos
+
+        self.client = self.node.create_client(PlanFold, '/folding_planner/plan',
+                                              qos_profile=service_qos(256))
         if not self.client.wait_for_service(timeout_sec=60.0):
             raise RuntimeError('planner node did not come up')
         self.call(CACHED_ETA)
