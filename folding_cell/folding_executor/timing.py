@@ -227,6 +227,9 @@ def plan_segment_profile(start, end, v_start, v_end, bounds):
     parameters.target_position = [end]
     parameters.target_velocity = [v_end]
     parameters.target_acceleration = [0.0]
+    # The path parameter only advances: a profile braking through zero would
+    # drive the arms back along the fold.
+    parameters.min_velocity = [0.0]
     parameters.max_velocity = [bounds.velocity]
     parameters.max_acceleration = [bounds.acceleration]
     parameters.max_jerk = [bounds.jerk]
