@@ -215,3 +215,17 @@ def test_sharp_turn_slows_only_its_own_segment(cell, config, limits):
     assert len(single.bounds) == 1 and len(segmented.bounds) > 1
     assert segmented.duration < single.duration
     assert np.all(np.abs(segmented.qdd) <= limits.acceleration * (1 + 1e-9))
+
+
+@pytest.mark.parametrize('placement', [StripPlacement(0.3, -0.45, 1.2, 0.2, 0.05),
+                                       StripPlacement(0.2, -0.35, 1.9, 0.2, 0.05)])
+def test_short_linear_fold_path_only_advances(config, cell, placement):
+    # Placements whose short segments once made Ruckig brake through zero path
+    # velocity: the arms would have run back along the fold.
+    from folding_executor.execution import plan_fold_motion
+    from folding_planner.trajectories import plan_trajectory
+
+    motion = plan_fold_motion(cell, config, placement, plan_trajectory(1e5, 0.2, 'linear'),
+                              cell.home)
+    assert np.all(np.diff(motion.fold.s) >= 0.0)
+    assert motion.fold.s[-1] == pytest.approx(motion.fold.spline.x[-1])
