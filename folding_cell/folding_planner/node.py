@@ -118,16 +118,21 @@ def make_node():
             key = (eta_t, length, method)
             with self.pending_lock:
                 future = self.pending.get(key)
-                if future is None:
+                created = future is None
+                if created:
                     future = self.pool.submit(plan_into_library, self.library.root, eta_t,
                                               length, method, self.params['use_library'])
                     self.pending[key] = future
-                    future.add_done_callback(lambda _f: self._forget(key))
+            if created:
+                # Outside the lock: a plan that is already done runs this
+                # callback at once, in this thread, and it takes the lock.
+                future.add_done_callback(lambda done: self._forget(key, done))
             return future.result(), False
 
-        def _forget(self, key):
+        def _forget(self, key, future):
             with self.pending_lock:
-                self.pending.pop(key, None)
+                if self.pending.get(key) is future:
+                    del self.pending[key]
 
         def on_plan(self, request, response):
             method = request.method or self.params['default_method']
