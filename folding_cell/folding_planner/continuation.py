@@ -15,7 +15,6 @@ returned.
 
 from dataclasses import dataclass
 
-
 from folding_planner.errors import SolverError
 from folding_planner.state_solver import solve_state
 
@@ -38,13 +37,20 @@ class ContinuationStep:
 
 
 def follow(conditions, state0, t0, t1, eta, name, step=None, min_step=None, max_step=None,
-           stop=None, fast_iterations=5, newton_max_iter=12):
+           stop=None, fast_iterations=5, newton_max_iter=12, predict=None, on_branch=None):
     """Follow the states of ``conditions(t)`` from ``state0`` (at ``t0``) to ``t1``.
 
     ``eta`` is a number or a function of ``t`` (continuation in the material).
 
     ``stop(state) -> bool`` ends the walk early at the first state for which it
-    is true (that state is included). Returns the list of ``ContinuationStep``.
+    is true (that state is included). ``predict(t) -> Y`` (shape (6, n) on the
+    state's mesh), when given, replaces the secant predictor: the next guess is
+    the last state moved by the increment ``predict(t_next) - predict(t)`` of a
+    branch known at other points (e.g. a trajectory's own states), so the walk
+    retraces that branch where another one crosses it, and a halved step still
+    gives a guess closer to the last state. ``on_branch(state, t) -> bool``,
+    when given, rejects (halves) a step whose state has left that branch.
+    Returns the list of ``ContinuationStep``.
     """
     span = t1 - t0
     direction = 1.0 if span >= 0 else -1.0
@@ -60,7 +66,9 @@ def follow(conditions, state0, t0, t1, eta, name, step=None, min_step=None, max_
         dt = min(step, abs(t1 - t))
         t_next = t + direction * dt
         current = steps[-1]
-        if previous is not None:
+        if predict is not None:
+            guess = current.state.Y + predict(t_next) - predict(current.t)
+        elif previous is not None:
             slope = (current.state.Y - previous.state.Y) / (current.t - previous.t)
             guess = current.state.Y + slope * (t_next - current.t)
         else:
@@ -68,6 +76,9 @@ def follow(conditions, state0, t0, t1, eta, name, step=None, min_step=None, max_
         try:
             new = solve_state(s, guess, eta_of(t_next), conditions(t_next), name=f'{name} at t = {t_next:.6g}',
                               length=state0.length, max_iter=newton_max_iter)
+            if on_branch is not None and not on_branch(new, t_next):
+                raise SolverError(f'{name} at t = {t_next:.6g}: the state left the branch',
+                                  state=name)
         except SolverError as exc:
             step = 0.5 * dt
             if step < min_step:

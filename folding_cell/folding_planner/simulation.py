@@ -16,6 +16,14 @@ lands at ``x(s*) + (l - s*)``. The displacement is
 negative when the edge lands short of the fixed edge ``x = l``. The touch is
 located between two continuation steps by bisection.
 
+For the trajectory's own material (``eta_m = eta_t`` and the trajectory's
+states at hand) the continuation retraces those states on their mesh
+(``own_branch_predictor``): near the first touch eq. (9) has other branches
+within a millimetre, and extrapolation lands on them (d of 1-3 mm from
+eta ~ 1e5 on). Every state of a ``bvp`` trajectory is an equilibrium of eq.
+(9) at its pose, so this is continuation along a known branch, not a shortcut:
+the first touch found is still the first sample whose solved state touches.
+
 Where the family of states folds (a limit point: the strip snaps) the
 simulation jumps: past the fold it starts from the trajectory's own states
 near that pose (a ``bvp`` trajectory carries them) or lets the strip settle on
@@ -32,7 +40,7 @@ from folding_planner.continuation import LimitPointError, follow
 from folding_planner.errors import InvalidInputError, SolverError
 from folding_planner.folded_state import grasp_conditions, lifting_conditions
 from folding_planner.state_solver import at_end, at_start, flat_state, solve_state, uniform_mesh
-from folding_planner.trajectories import Y_TOUCH
+from folding_planner.trajectories import ANGLE_WEIGHT, touch_point
 
 # Below this lift (fraction of l) both clamped ends are nearly at the table and
 # eq. (9) is ill-posed (the flat strip takes any tension): the simulation starts
@@ -42,6 +50,10 @@ BISECTIONS = 6
 # Mesh of the simulation: coarser than a single state's (6): d changes by well
 # under a millimetre (checked against 6 and 12) and the map runs 1.5x faster.
 NODES_PER_CONTACT_LENGTH = 4.0
+# The simulation of a trajectory's own material stays this close (fraction of l) to its states.
+BRANCH_TOLERANCE = 2e-4
+# ... plus this share of the gap between the two states interpolated (the chord's sag).
+INTERPOLATION_SHARE = 0.25
 # Samples past a limit point where a jump looks for the other branch.
 JUMP_OFFSETS = (0.5, 2.0, 6.0, 15.0)
 
@@ -79,17 +91,64 @@ def pose_at(x, y, theta, t):
             (1 - w) * theta[i] + w * theta[i + 1])
 
 
-def touch_point(state):
-    """Index of the first node of the upper layer on the table, or None.
+def _own_material(trajectory, eta):
+    """Whether ``trajectory`` carries at least two states of the material ``eta``."""
+    states = getattr(trajectory, 'states', None) or []
+    eta_t = getattr(trajectory, 'eta_t', None)
+    return len(states) >= 2 and bool(eta_t) and abs(math.log(eta_t / eta)) <= 1e-12
 
-    The upper layer starts where the strip, in the air, first heads back (+x).
+
+def _mesh(trajectory, length, eta):
+    """The trajectory's own mesh for its own material (its states are then solutions on it),
+    else ``NODES_PER_CONTACT_LENGTH``."""
+    if _own_material(trajectory, eta):
+        return trajectory.states[0].s
+    return uniform_mesh(length, eta, nodes_per_contact_length=NODES_PER_CONTACT_LENGTH)
+
+
+def own_branch_predictor(trajectory, mesh, samples):
+    """For the trajectory's own material: its states, as a function of the sample index.
+
+    A ``bvp`` trajectory's samples are equally spaced along the path through its
+    states' poses (``trajectories.resample_poses``), so sample ``t`` sits at the
+    fraction ``t / (samples - 1)`` of that path; the guess there is the linear
+    interpolation of the two states around it. Every state is an equilibrium of
+    eq. (9) at its pose (DESIGN.md section 5): the simulation of ``eta_m =
+    eta_t`` retraces that branch instead of extrapolating, and so does not
+    switch at a point where another branch of eq. (9) crosses it. Returns
+    ``(predict, on_branch)``: ``on_branch(state, t)`` is whether ``state`` is
+    within ``BRANCH_TOLERANCE`` (times l) plus ``INTERPOLATION_SHARE`` of the
+    gap between the two states of ``predict(t)`` in x and y (what the linear
+    interpolation may miss).
     """
-    heading_back = (np.cos(state.theta) > 0) & (state.y > Y_TOUCH)
-    turn = np.nonzero(heading_back)[0]
-    if turn.size == 0:
-        return None
-    down = np.nonzero(state.y[turn[0]:] <= Y_TOUCH)[0]
-    return None if down.size == 0 else int(turn[0] + down[0])
+    states = trajectory.states
+    x, y, theta = (np.array([state.Y[c, -1] for state in states])
+                   for c in (model.X, model.Y, model.THETA))
+    ds = np.hypot(np.hypot(np.diff(x), np.diff(y)), ANGLE_WEIGHT * trajectory.length * np.diff(theta))
+    arc = np.concatenate([[0.0], np.cumsum(ds)])
+    on_mesh = {}
+
+    def state_on_mesh(i):
+        if i not in on_mesh:
+            on_mesh[i] = states[i](mesh)
+        return on_mesh[i]
+
+    def bracket(t):
+        a = arc[-1] * t / (samples - 1)
+        i = int(np.clip(np.searchsorted(arc, a, side='right') - 1, 0, len(states) - 2))
+        return i, float(np.clip((a - arc[i]) / max(arc[i + 1] - arc[i], 1e-15), 0.0, 1.0))
+
+    def predict(t):
+        i, w = bracket(t)
+        return (1.0 - w) * state_on_mesh(i) + w * state_on_mesh(i + 1)
+
+    def on_branch(state, t):
+        i, _ = bracket(t)
+        gap = np.max(np.abs(state_on_mesh(i + 1)[:2] - state_on_mesh(i)[:2]))
+        off = np.max(np.abs(state.Y[:2] - predict(t)[:2]))
+        return bool(off <= BRANCH_TOLERANCE * trajectory.length + INTERPOLATION_SHARE * gap)
+
+    return predict, on_branch
 
 
 def _start_state(length, eta, mesh, poses, i0):
@@ -161,7 +220,7 @@ def simulate_fold(trajectory, eta_m):
     eta = model.validate_eta(eta_m, 'eta_m')
     length = model.validate_length(getattr(trajectory, 'length', float('nan')))
     poses = _poses(trajectory)
-    mesh = uniform_mesh(length, eta, nodes_per_contact_length=NODES_PER_CONTACT_LENGTH)
+    mesh = _mesh(trajectory, length, eta)
     t_end = float(poses[0].size - 1)
     lifted = np.nonzero(poses[1] - model.Y_REST >= START_LIFT * length)[0]
     if lifted.size == 0:
@@ -173,12 +232,17 @@ def simulate_fold(trajectory, eta_m):
     def conditions(tau):
         return grasp_conditions(length, *pose_at(*poses, tau))
 
+    predict, on_branch = None, None
+    if _own_material(trajectory, eta):
+        predict, on_branch = own_branch_predictor(trajectory, mesh, poses[0].size)
+
     touched = touch_point(state) is not None
     while not touched and t < t_end:
         try:
             steps = follow(conditions, state, t, t_end, eta, name=f'simulation eta = {eta:g}',
                            step=2.0, max_step=12.0, min_step=0.05, newton_max_iter=6,
-                           stop=lambda st: touch_point(st) is not None)
+                           stop=lambda st: touch_point(st) is not None, predict=predict,
+                           on_branch=on_branch)
         except LimitPointError as exc:
             t, state = _jump(trajectory, poses, length, eta, mesh, exc.t, exc.last_state, t_end)
             jumps.append(exc.t)
@@ -191,7 +255,8 @@ def simulate_fold(trajectory, eta_m):
         t, state = ts[-1], states[-1]
         touched = touch_point(state) is not None
     if touched and len(states) > 1:
-        state = _bisect_touch(conditions, states[-2], ts[-2], state, ts[-1], eta, mesh, length)
+        state = _bisect_touch(conditions, states[-2], ts[-2], state, ts[-1], eta, mesh, length,
+                              predict, on_branch)
         states[-1] = state
     j = touch_point(state)
     if j is None:
@@ -201,14 +266,22 @@ def simulate_fold(trajectory, eta_m):
                           t=ts, states=states, jumps=jumps)
 
 
-def _bisect_touch(conditions, before, t0, after, t1, eta, mesh, length):
-    """The first state that touches, located between ``t0`` (no touch) and ``t1`` (touch)."""
+def _bisect_touch(conditions, before, t0, after, t1, eta, mesh, length, predict=None,
+                  on_branch=None):
+    """The first state that touches, located between ``t0`` (no touch) and ``t1`` (touch);
+    the guess is ``before`` moved along ``predict`` where given (``own_branch_predictor``),
+    else the mean of the two; a state off that branch (``on_branch``) ends the search."""
     for _ in range(BISECTIONS):
         tm = 0.5 * (t0 + t1)
+        guess = 0.5 * (before.Y + after.Y)
+        if predict is not None:
+            guess = before.Y + predict(tm) - predict(t0)
         try:
-            middle = solve_state(mesh, 0.5 * (before.Y + after.Y), eta, conditions(tm),
+            middle = solve_state(mesh, guess, eta, conditions(tm),
                                  name=f'touch bisection t = {tm:.4g}', length=length)
         except SolverError:
+            break
+        if on_branch is not None and not on_branch(middle, tm):
             break
         if touch_point(middle) is None:
             before, t0 = middle, tm

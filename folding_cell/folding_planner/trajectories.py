@@ -16,36 +16,44 @@ forward
     flexible strip the lifted part hangs vertically: the linear trajectory's
     lifting). It ends when the touchdown point reaches its place in the
     folded state (8).
-backward (b), built first, from the folded state (8) backwards
-    the touch point ``s_c`` (where the grasped half lands on the other one in
-    (8)) does not slip: the sub-strip ``[s_c, l]`` is clamped there as in (8)
-    (``x, y, theta`` at ``s_c``) and, as in the forward phase, its edge is
-    held by a free hinge with no horizontal force, ``k^+ = 0, Hx^+ = 0,
-    y^+ = u``; ``[0, s_c]`` keeps its folded shape. Run backwards (u rising from
-    the table) until the sub-strip has lifted off up to the touch point: that
-    is the first touch of the fold.
-backward (a)
-    from the end of the forward phase to the first touch, the touchdown point
-    fixed: the gripper pose is interpolated linearly between the two states and
-    the strip follows it clamped (eq. 9), so every sample is a state of
-    ``eta_t``; where this family folds the strip snaps (``connecting_states``).
+backward, built first, from the folded state (8) backwards
+    every state an equilibrium of the whole strip: the gripper is a free hinge
+    at a height ``u``, ``k^+ = 0, y^+ = u``, and one node ``s_j`` of the upper
+    layer is held at a place ``x(s_j) = p`` (``pinned_lift_conditions``): the
+    model's table is frictionless, and this is the paper's no-slip of the
+    upper layer (Sect. 4) as one condition. ``p`` moves from ``x_8(s_j)`` (its
+    place in (8)) to ``s_j`` (the place from which the rest laid flat ends on
+    the fixed edge) over the first quarter of the rise, ``u`` rises up to the
+    forward phase's last height. ``s_j`` is the node that touches first: start
+    from the touch point of (8), take the phase's first touch and rebuild until
+    they agree (``bvp_trajectory_states``). In folding order the edge comes
+    down, the upper layer touches first at ``s_j`` with ``x(s_j) = s_j``
+    (d = 0, Sect. 4.1) and is laid onto the table, ending exactly in (8).
+backward (a) and (b)
+    from the end of the forward phase to the backward phase's first state,
+    the same conditions at the same height with the place of ``s_j`` moved
+    linearly (``connecting_states``): the forward phase's end satisfies them,
+    so the whole trajectory is one branch of equilibria of ``eta_t`` with a
+    free-hinge gripper, and the poses record the angle the physics gives.
+    (a) is labelled up to the first state whose upper layer touches
+    (``touch_point``, the simulation's criterion), (b) from there.
 
-Because (b) is the folded state (8) unrolled, the trajectory ends in (8) with
-the grasped edge on the fixed edge. The material of the trajectory itself,
-though, snaps in (a) onto the table before the touch point of (b), so its
-simulated d is not exactly zero (see README.md). Baselines ``linear`` and
+The simulation (eq. 9) of ``eta_t`` clamps these poses and retraces these
+states (``simulation.own_branch_predictor``), so its first touch is the
+trajectory's. Baselines ``linear`` and
 ``circular`` are in ``baselines``.
 """
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from folding_planner import model
-from folding_planner.continuation import LimitPointError, follow
+from folding_planner.continuation import follow
 from folding_planner.errors import InvalidInputError, SolverError
-from folding_planner.folded_state import grasp_conditions, lifting_conditions, solve_folded_state
-from folding_planner.state_solver import StripState, at_end, at_start, flat_state
+from folding_planner.folded_state import lifting_conditions, solve_folded_state
+from folding_planner.state_solver import PointCondition, at_end, at_start, flat_state
 
 PHASES = ('forward', 'backward_a', 'backward_b')
 METHODS = ('bvp', 'linear', 'circular')
@@ -54,8 +62,12 @@ Y_TOUCH = 1.5 * model.Y_REST
 DEFAULT_SAMPLES = 400
 # Resampling spaces poses along position and (scaled by this times l) angle.
 ANGLE_WEIGHT = 0.1
-# Before the first touch the upper layer is at least this high past the touch point.
-LIFTED = 3.0 * model.Y_REST
+# Rebuilds of the backward phase with the node held at the first touch.
+PIN_ITERATIONS = 4
+# Fraction of the backward phase's rise over which the held node moves to its flat place.
+PIN_RAMP = 0.25
+# Rise of the gripper (fraction of l) between two states of the backward phase.
+BACKWARD_STEP = 0.0025
 
 
 @dataclass
@@ -93,46 +105,62 @@ def touch_point_of_folded(folded):
     return apex + int(resting[0])
 
 
-def _embed(base, j, sub_Y):
-    """Full-strip state: ``base`` on ``[0, s_j]``, the sub-strip state on ``[s_j, l]``."""
-    return StripState(s=base.s, Y=np.concatenate([base.Y[:, :j], sub_Y], axis=1), eta=base.eta,
-                      length=base.length, residual=base.residual)
+def touch_point(state):
+    """Index of the first node of the upper layer on the table, or None.
+
+    The upper layer starts where the strip, in the air, first heads back
+    (+x, ``cos theta > 0``); it touches at its first node at ``Y_TOUCH`` or
+    below. The simulation's first touch (Sect. 4.1) and the start of phase (b)
+    are both this.
+    """
+    heading_back = (np.cos(state.theta) > 0) & (state.y > Y_TOUCH)
+    turn = np.nonzero(heading_back)[0]
+    if turn.size == 0:
+        return None
+    down = np.nonzero(state.y[turn[0]:] <= Y_TOUCH)[0]
+    return None if down.size == 0 else int(turn[0] + down[0])
 
 
-def _sub_strip(state, j):
-    return StripState(s=state.s[j:], Y=state.Y[:, j:].copy(), eta=state.eta, length=state.length,
-                      residual=state.residual)
+def pinned_lift_conditions(length, j, x_c, height):
+    """Free-hinge gripper at ``height`` with node ``j`` held at ``x = x_c``.
+
+    ``theta^- = pi, k^- = 0, x^- = l, k^+ = 0, y^+ = height, x(s_j) = x_c``.
+    The model's table is frictionless, so a layer lying on it can roll; holding
+    the touch point's x is the paper's no-slip (Sect. 4) as one condition on the
+    whole strip (no interior reaction): the horizontal force ``Hx`` (constant
+    along the strip, eq. 5) is the one that keeps it there.
+    """
+    return [at_start(model.THETA, math.pi), at_start(model.K, 0.0), at_start(model.X, length),
+            at_end(model.K, 0.0), at_end(model.Y, height), PointCondition(j, model.X, x_c)]
 
 
-def backward_b_states(folded, j):
-    """Phase (b), from the folded state (8) backwards: the upper layer lifted off.
+def backward_states(folded, j, height):
+    """The backward phase, from the folded state (8) backwards: the upper layer peeled off.
 
-    The sub-strip ``[s_c, l]`` is clamped at the touch point as in (8) (it
-    does not slip) and its edge held by a free hinge with no horizontal force
-    at a rising height, ``k^+ = 0, Hx^+ = 0, y^+ = u``, until no node past two
-    contact lengths from ``s_c`` is lower than ``LIFTED`` (the upper layer
-    clearly off the lower one: the state before the first touch). ``[0, s_c]``
-    keeps its folded shape. Returned in folding order, embedded in the strip.
+    Every state is an equilibrium of the whole strip: the gripper, a free hinge,
+    rises from the table to ``height`` in steps of ``BACKWARD_STEP`` (the
+    first touch is a few mm of the rise: the simulation interpolates between
+    these states) with node ``j`` held (``pinned_lift_conditions``) at a
+    place that moves, over the first ``PIN_RAMP`` of the rise,
+    from ``x_8(s_j)`` (its place in (8)) to ``s_j``: the place from which the
+    rest of the strip laid flat ends on the fixed edge (Sect. 4.1, d = 0). The
+    two differ by the length the upper layer of (8) is arched past ``s_j``,
+    ``x_8(s_j) - s_j = integral of (1 - cos theta) over [s_j, l]`` (1 mm at
+    eta = 1e3, nothing for a flat upper layer). Returned in folding order: it
+    ends in (8).
     """
     length, eta = folded.length, folded.eta
-    x_c, y_c, th_c = folded.x[j], folded.y[j], folded.theta[j]
+    u0, u1 = folded.y[-1], folded.y[-1] + PIN_RAMP * (height - folded.y[-1])
+    x8, x_flat = folded.x[j], folded.s[j]
 
-    def conditions(height):
-        return [at_start(model.X, x_c), at_start(model.Y, y_c), at_start(model.THETA, th_c),
-                at_end(model.K, 0.0), at_end(model.HX, 0.0), at_end(model.Y, height)]
+    def conditions(u):
+        w = min(1.0, (u - u0) / (u1 - u0))
+        return pinned_lift_conditions(length, j, x8 + w * (x_flat - x8), u)
 
-    clear = folded.s[j] + 2.0 * model.contact_length_scale(eta)
-
-    def lifted_off(state):
-        return bool(np.all(state.y[state.s > clear] > LIFTED))
-
-    steps = follow(conditions, _sub_strip(folded, j), folded.y[-1],
-                   length - folded.s[j] + 0.2 * length, eta, name=f'backward (b) eta = {eta:g}',
-                   step=0.02 * length, max_step=0.08 * length, fast_iterations=6, stop=lifted_off)
-    if not lifted_off(steps[-1].state):
-        raise SolverError(f'eta = {eta:g}: the upper layer of the folded state never lifts off',
-                          state='backward (b)')
-    return [_embed(folded, j, step.state.Y) for step in reversed(steps)]
+    steps = follow(conditions, folded, u0, height, eta, name=f'backward phase eta = {eta:g}',
+                   step=BACKWARD_STEP * length, max_step=BACKWARD_STEP * length,
+                   fast_iterations=6)
+    return [step.state for step in reversed(steps)]
 
 
 def forward_states(eta, length, mesh, touchdown):
@@ -145,43 +173,55 @@ def forward_states(eta, length, mesh, touchdown):
     return [step.state for step in steps]
 
 
-def connecting_states(eta, length, start, end):
-    """Phase (a), first part: clamped (eq. 9) on the straight pose path ``start`` -> ``end``.
+def connecting_states(start, end, j):
+    """From the end of the forward phase ``start`` to the backward phase's first state ``end``.
 
-    Returns ``(states, jump)``. The family may fold (a limit point: the strip
-    snaps, Fig. 10 of the paper, the T-Mech 2020 static instability); then the
-    branch through ``end`` is followed backwards, and where the two branches
-    overlap the strip jumps at the pose where the first one ends; ``jump`` is
-    the index of the first state after it (None without a snap). Branches that
-    do not overlap raise ``LimitPointError``.
+    At the gripper height of both, ``pinned_lift_conditions`` with the place of
+    node ``j`` moved linearly from ``x`` in ``start`` (which satisfies them: the
+    forward phase's gripper is a free hinge) to ``x`` in ``end``. Raises
+    ``SolverError`` if the branch from ``start`` does not arrive at ``end``.
     """
-    p0, p1 = np.array(_pose(start)), np.array(_pose(end))
+    length, eta = start.length, start.eta
+    x0, x1, height = start.x[j], end.x[j], end.y[-1]
+    steps = follow(lambda tau: pinned_lift_conditions(length, j, x0 + tau * (x1 - x0), height),
+                   start, 0.0, 1.0, eta, name=f'backward (a) eta = {eta:g}', step=0.1,
+                   max_step=0.25, fast_iterations=6)
+    gap = float(np.max(np.abs(steps[-1].state.Y[:model.THETA + 1] - end.Y[:model.THETA + 1])))
+    if gap > 1e-6 * length:
+        raise SolverError(f'eta = {eta:g}: backward (a) arrives on another branch than the '
+                          f'backward phase ({gap:.2e} apart)', state='backward (a)')
+    return [step.state for step in steps]
 
-    def conditions(t):
-        return grasp_conditions(length, *(p0 + t * (p1 - p0)))
 
-    name = f'backward (a) eta = {eta:g}'
-    options = dict(step=0.1, max_step=0.2, min_step=1e-4, newton_max_iter=8)
-    try:
-        steps = follow(conditions, start, 0.0, 1.0, eta, name=name, **options)
-        return [step.state for step in steps], None
-    except LimitPointError as exc:
-        t_fold, before = exc.t, exc.steps
-    after = follow(conditions, end, 1.0, t_fold, eta, name=name + ' (branch after the snap)',
-                   **options)
-    states = [step.state for step in before] + [step.state for step in reversed(after)]
-    return states, len(before)
+def first_touch(states):
+    """Index of the first state (in folding order) whose upper layer touches (``touch_point``)."""
+    return next(i for i, state in enumerate(states) if touch_point(state) is not None)
 
 
 def bvp_trajectory_states(eta_t, length):
-    """States and phase labels of the material-aware trajectory (module docstring)."""
+    """States and phase labels of the material-aware trajectory (module docstring).
+
+    The node held in the backward phase is the one that touches first: start
+    from the touch point of (8) and take the backward phase's first touch
+    until they agree (``PIN_ITERATIONS`` at most). Then the first touch lands
+    at its place in (8), which is what d = 0 for ``eta_m = eta_t`` needs
+    (Sect. 4.1). Backward (a) runs up to that state, backward (b) from there.
+    """
     folded = solve_folded_state(eta_t, length)
-    phase_b = backward_b_states(folded, touch_point_of_folded(folded))
     phase_f = forward_states(eta_t, length, folded.s, lift_off_point(folded))
-    connect, _ = connecting_states(eta_t, length, phase_f[-1], phase_b[0])
-    phase_a = connect[1:-1]
-    states = phase_f + phase_a + phase_b
-    labels = ['forward'] * len(phase_f) + ['backward_a'] * len(phase_a) + ['backward_b'] * len(phase_b)
+    j = touch_point_of_folded(folded)
+    for _ in range(PIN_ITERATIONS):
+        backward = backward_states(folded, j, phase_f[-1].y[-1])
+        j_first = touch_point(backward[first_touch(backward)])
+        if j_first == j:
+            break
+        j = j_first
+    connect = connecting_states(phase_f[-1], backward[0], j)
+    backward = connect[1:-1] + backward
+    touch = first_touch(backward)
+    states = phase_f + backward
+    labels = (['forward'] * len(phase_f) + ['backward_a'] * touch
+              + ['backward_b'] * (len(backward) - touch))
     return states, labels
 
 

@@ -40,20 +40,13 @@ def test_any_trajectory_like_path_resampled_gives_the_same_displacement(circular
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(reason='the upper layer reaches the table in backward phase (a), before the '
-                          'touch point of (b) (from eta ~ 1e4 on through a snap, a limit point '
-                          'of eq. 9), and its contact then rolls: d(eta_t = eta_m) is 2-9 mm '
-                          '(-34 mm at 1e3), not 0; see folding_planner/README.md', strict=False)
-@pytest.mark.parametrize('eta', [1e3, 1e5])
+@pytest.mark.parametrize('eta', [1e3, 1e4, 1e5, 1e6])
 def test_material_folded_by_its_own_trajectory_lands_on_the_fixed_edge(eta):
     # Sect. 4.1: the displacement is zero when eta_t = eta_m
     assert abs(simulate_fold(plan_trajectory(eta), eta).displacement) <= 0.5e-3
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(reason='at eta_m = 1e5 this model folds better with eta_m / 2 than with '
-                          '2 eta_m, the reverse of Sect. 4.1; see folding_planner/README.md',
-                   strict=False)
 def test_pliable_end_trajectory_folds_better_than_the_stiff_end():
     # Sect. 4.1: for eta_t > eta_m the displacement is lower than for eta_t < eta_m
     eta_m = 1e5
