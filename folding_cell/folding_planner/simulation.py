@@ -51,9 +51,9 @@ BISECTIONS = 6
 # under a millimetre (checked against 6 and 12) and the map runs 1.5x faster.
 NODES_PER_CONTACT_LENGTH = 4.0
 # The simulation of a trajectory's own material stays this close (fraction of l) to its states.
-BRANCH_TOLERANCE = 2e-4
+BRANCH_TOLERANCE = 5e-5
 # ... plus this share of the gap between the two states interpolated (the chord's sag).
-INTERPOLATION_SHARE = 0.25
+INTERPOLATION_SHARE = 0.1
 # Samples past a limit point where a jump looks for the other branch.
 JUMP_OFFSETS = (0.5, 2.0, 6.0, 15.0)
 

@@ -50,7 +50,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from folding_planner import model
-from folding_planner.continuation import follow
+from folding_planner.continuation import ContinuationStep, follow
 from folding_planner.errors import InvalidInputError, SolverError
 from folding_planner.folded_state import lifting_conditions, solve_folded_state
 from folding_planner.state_solver import PointCondition, at_end, at_start, flat_state
@@ -68,6 +68,8 @@ PIN_ITERATIONS = 4
 PIN_RAMP = 0.25
 # Rise of the gripper (fraction of l) between two states of the backward phase.
 BACKWARD_STEP = 0.0025
+# ... within this (fraction of l) of the first touch's height; adaptive steps elsewhere.
+TOUCH_WINDOW = 0.06
 
 
 @dataclass
@@ -134,13 +136,15 @@ def pinned_lift_conditions(length, j, x_c, height):
             at_end(model.K, 0.0), at_end(model.Y, height), PointCondition(j, model.X, x_c)]
 
 
-def backward_states(folded, j, height):
+def backward_states(folded, j, height, touch_height=None):
     """The backward phase, from the folded state (8) backwards: the upper layer peeled off.
 
     Every state is an equilibrium of the whole strip: the gripper, a free hinge,
-    rises from the table to ``height`` in steps of ``BACKWARD_STEP`` (the
-    first touch is a few mm of the rise: the simulation interpolates between
-    these states) with node ``j`` held (``pinned_lift_conditions``) at a
+    rises from the table to ``height``, in steps of ``BACKWARD_STEP`` within
+    ``TOUCH_WINDOW`` of ``touch_height`` (where the upper layer leaves the
+    table within a few mm of rise, and the simulation interpolates between
+    these states) and adaptive steps elsewhere (all of it when
+    ``touch_height`` is None), with node ``j`` held (``pinned_lift_conditions``) at a
     place that moves, over the first ``PIN_RAMP`` of the rise,
     from ``x_8(s_j)`` (its place in (8)) to ``s_j``: the place from which the
     rest of the strip laid flat ends on the fixed edge (Sect. 4.1, d = 0). The
@@ -157,9 +161,20 @@ def backward_states(folded, j, height):
         w = min(1.0, (u - u0) / (u1 - u0))
         return pinned_lift_conditions(length, j, x8 + w * (x_flat - x8), u)
 
-    steps = follow(conditions, folded, u0, height, eta, name=f'backward phase eta = {eta:g}',
-                   step=BACKWARD_STEP * length, max_step=BACKWARD_STEP * length,
-                   fast_iterations=6)
+    name = f'backward phase eta = {eta:g}'
+    coarse = dict(step=0.02 * length, max_step=0.08 * length, fast_iterations=6)
+    fine = dict(step=BACKWARD_STEP * length, max_step=BACKWARD_STEP * length, fast_iterations=6)
+    if touch_height is None:
+        pieces = [(height, coarse)]
+    else:
+        window = TOUCH_WINDOW * length
+        pieces = [(max(u0, touch_height - window), coarse),
+                  (min(height, touch_height + window), fine), (height, coarse)]
+    steps = [ContinuationStep(u0, folded)]
+    for top, options in pieces:
+        if top > steps[-1].t:
+            steps += follow(conditions, steps[-1].state, steps[-1].t, top, eta, name=name,
+                            **options)[1:]
     return [step.state for step in reversed(steps)]
 
 
@@ -203,17 +218,20 @@ def bvp_trajectory_states(eta_t, length):
 
     The node held in the backward phase is the one that touches first: start
     from the touch point of (8) and take the backward phase's first touch
-    until they agree (``PIN_ITERATIONS`` at most). Then the first touch lands
+    until they agree (``PIN_ITERATIONS`` at most; the first build on adaptive
+    steps only, the others fine around the previous first touch). Then the first touch lands
     at its place in (8), which is what d = 0 for ``eta_m = eta_t`` needs
     (Sect. 4.1). Backward (a) runs up to that state, backward (b) from there.
     """
     folded = solve_folded_state(eta_t, length)
     phase_f = forward_states(eta_t, length, folded.s, lift_off_point(folded))
-    j = touch_point_of_folded(folded)
+    j, touch_height = touch_point_of_folded(folded), None
     for _ in range(PIN_ITERATIONS):
-        backward = backward_states(folded, j, phase_f[-1].y[-1])
-        j_first = touch_point(backward[first_touch(backward)])
-        if j_first == j:
+        backward = backward_states(folded, j, phase_f[-1].y[-1], touch_height)
+        touching = backward[first_touch(backward)]
+        j_first, resolved = touch_point(touching), touch_height is not None
+        touch_height = touching.y[-1]
+        if j_first == j and resolved:
             break
         j = j_first
     connect = connecting_states(phase_f[-1], backward[0], j)
