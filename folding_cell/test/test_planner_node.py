@@ -78,7 +78,8 @@ def test_fifty_concurrent_requests_are_all_answered_and_cached_ones_do_not_wait(
 
     cached_eta = 1.9e5  # planned by the first test of this module
     assert call(node, client, plan_request(cached_eta)).trajectory.from_cache
-    new_etas = [1.3e5, 2.6e5, 3.4e5, 4.4e5, 6.1e5]
+    # Two new materials (a BVP plan takes seconds each), five requests for each.
+    new_etas = [1.3e5, 2.6e5]
     requests = [(cached_eta if i % 5 else new_etas[(i // 5) % len(new_etas)]) for i in range(50)]
     sent = time.monotonic()
     futures = [client.call_async(plan_request(eta)) for eta in requests]

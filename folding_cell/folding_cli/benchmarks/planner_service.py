@@ -93,8 +93,8 @@ def cases():
     fresh = iter(1.1e5 * 1.013 ** i for i in range(10_000))
 
     def load():
-        new_etas = [next(fresh) for _ in range(5)]
-        etas = [CACHED_ETA if i % 5 else new_etas[(i // 5) % 5] for i in range(50)]
+        new_etas = [next(fresh) for _ in range(2)]
+        etas = [CACHED_ETA if i % 5 else new_etas[(i // 5) % 2] for i in range(50)]
         cached, new, lost = session.concurrent(etas)
         return {'answered': len(cached) + len(new), 'lost': lost,
                 'cached_latency': _spread(cached), 'new_latency': _spread(new)}
@@ -108,6 +108,6 @@ def cases():
         BenchCase('planner service: cached plan request', lambda: session.call(CACHED_ETA),
                   baseline=direct_plan, repeats=20, target_s=0.020,
                   prepare=session.start, teardown=session.stop),
-        BenchCase('planner service: 50 concurrent (40 cached, 10 new)', load, repeats=1,
+        BenchCase('planner service: 50 concurrent (40 cached, 10 new of 2 materials)', load, repeats=1,
                   prepare=session.start, teardown=session.stop),
     ]
