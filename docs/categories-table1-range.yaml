@@ -1,0 +1,7 @@
+source: 'designed: |d| <= 10 mm over [5.2e+04, 5.2e+05], bvp, 10/decade'
+length: 1.0
+categories:
+- name: c1
+  eta_t: 520000.0
+  eta_min: 52000.0
+  eta_max: 520000.0
