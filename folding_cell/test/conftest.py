@@ -28,3 +28,19 @@ def pytest_configure(config):
 @pytest.fixture(scope='session')
 def ros_domain_id():
     return int(os.environ['ROS_DOMAIN_ID'])
+
+
+@pytest.fixture(scope='session')
+def config():
+    """The cell's YAML (config/cell.yaml), read once for the executor tests."""
+    from folding_executor.cell import load_cell_config
+
+    return load_cell_config()
+
+
+@pytest.fixture(scope='session')
+def cell(config):
+    """The composed dual-arm cell (Pinocchio model and URDF) of ``config``."""
+    from folding_executor.cell import build_cell
+
+    return build_cell(config)

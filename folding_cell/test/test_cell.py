@@ -7,21 +7,11 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from folding_executor.cell import build_cell, compose_cell_urdf, grasp_poses_of, load_cell_config, read_arm_urdf
+from folding_executor.cell import build_cell, compose_cell_urdf, grasp_poses_of, read_arm_urdf
 from folding_planner.errors import InvalidInputError
 
 UR10_JOINTS = ('shoulder_pan_joint', 'shoulder_lift_joint', 'elbow_joint',
                'wrist_1_joint', 'wrist_2_joint', 'wrist_3_joint')
-
-
-@pytest.fixture(scope='module')
-def config():
-    return load_cell_config()
-
-
-@pytest.fixture(scope='module')
-def cell(config):
-    return build_cell(config)
 
 
 @pytest.fixture(scope='module')

@@ -5,22 +5,12 @@ import math
 import numpy as np
 import pytest
 
-from folding_executor.cell import build_cell, grasp_poses_of, load_cell_config
+from folding_executor.cell import grasp_poses_of
 from folding_executor.execution import FoldMonitor, plan_fold_motion, validate_fold_trajectory
 from folding_executor.ik import UnreachableError
 from folding_executor.placement import StripPlacement
 from folding_planner.errors import InvalidInputError
 from test_ik import circular_fold_path
-
-
-@pytest.fixture(scope='module')
-def config():
-    return load_cell_config()
-
-
-@pytest.fixture(scope='module')
-def cell(config):
-    return build_cell(config)
 
 
 def circular_path(length, samples=120):

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from folding_executor.cell import build_cell, grasp_poses_of, load_cell_config
+from folding_executor.cell import grasp_poses_of
 from folding_executor.execution import plan_fold_motion, validate_fold_trajectory
 from folding_executor.fake_hardware import FakeController, JointTrajectoryCommand, limits_from_cell
 from folding_executor.placement import StripPlacement, assign_grasps, grasp_poses
@@ -16,16 +16,6 @@ from folding_executor.timing import JointLimits
 from folding_planner.errors import InvalidInputError
 from folding_planner.model import Y_REST
 from test_ik import circular_fold_path
-
-
-@pytest.fixture(scope='module')
-def config():
-    return load_cell_config()
-
-
-@pytest.fixture(scope='module')
-def cell(config):
-    return build_cell(config)
 
 
 @pytest.mark.parametrize('yaw', [0.0, math.pi / 2, -2.5])

@@ -6,7 +6,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from folding_executor.cell import build_cell, grasp_poses_of, load_cell_config
+from folding_executor.cell import grasp_poses_of, load_cell_config
 from folding_executor.ik import IKSettings, UnreachableError, solve_fold_ik
 from folding_executor.placement import StripPlacement, assign_grasps, grasp_poses
 
@@ -24,16 +24,6 @@ def circular_fold_path(length, samples=200):
     """
     phi = np.linspace(0.0, math.pi, samples)
     return 0.5 * length * (1.0 - np.cos(phi)), 0.5 * length * np.sin(phi), math.pi - phi
-
-
-@pytest.fixture(scope='module')
-def config():
-    return load_cell_config()
-
-
-@pytest.fixture(scope='module')
-def cell(config):
-    return build_cell(config)
 
 
 @pytest.fixture(scope='module')

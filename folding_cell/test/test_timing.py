@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from folding_executor.cell import build_cell, grasp_poses_of, load_cell_config
+from folding_executor.cell import grasp_poses_of, load_cell_config
 from folding_executor.ik import IKSettings, solve_fold_ik
 from folding_executor.placement import StripPlacement, assign_grasps, grasp_poses
 from folding_executor.timing import (
@@ -18,16 +18,6 @@ from test_ik import circular_fold_path
 # Fine sampling for the checks: finite differences over it average the true
 # derivative, so they can only under-estimate its largest value.
 CHECK_PERIOD = 1e-3
-
-
-@pytest.fixture(scope='module')
-def config():
-    return load_cell_config()
-
-
-@pytest.fixture(scope='module')
-def cell(config):
-    return build_cell(config)
 
 
 @pytest.fixture(scope='module')
