@@ -40,30 +40,27 @@ X, Y, THETA, K, HX, HY = range(6)
 STATE_NAMES = ('x', 'y', 'theta', 'k', 'Hx', 'Hy')
 
 
+def validate_in_range(value, name, low, high, unit):
+    """Return ``value`` as float, or raise InvalidInputError naming ``[low, high] unit``."""
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise InvalidInputError(f'{name} must be a number in [{low:g}, {high:g}] {unit}, '
+                                f'got {value!r}') from None
+    if not math.isfinite(number) or not low <= number <= high:
+        raise InvalidInputError(f'{name} = {number:g} {unit} is outside the valid range '
+                                f'[{low:g}, {high:g}] {unit}')
+    return number
+
+
 def validate_eta(eta, name='eta'):
     """Return ``eta`` as float, or raise InvalidInputError naming the valid range."""
-    try:
-        value = float(eta)
-    except (TypeError, ValueError):
-        raise InvalidInputError(f'{name} must be a number in [{ETA_MIN:g}, {ETA_MAX:g}] 1/m^3, '
-                                f'got {eta!r}') from None
-    if not math.isfinite(value) or not ETA_MIN <= value <= ETA_MAX:
-        raise InvalidInputError(f'{name} = {value:g} 1/m^3 is outside the valid range '
-                                f'[{ETA_MIN:g}, {ETA_MAX:g}] 1/m^3')
-    return value
+    return validate_in_range(eta, name, ETA_MIN, ETA_MAX, '1/m^3')
 
 
 def validate_length(length):
     """Return ``length`` as float, or raise InvalidInputError naming the valid range."""
-    try:
-        value = float(length)
-    except (TypeError, ValueError):
-        raise InvalidInputError(f'length must be a number in [{LENGTH_MIN:g}, {LENGTH_MAX:g}] m, '
-                                f'got {length!r}') from None
-    if not math.isfinite(value) or not LENGTH_MIN <= value <= LENGTH_MAX:
-        raise InvalidInputError(f'length = {value:g} m is outside the valid range '
-                                f'[{LENGTH_MIN:g}, {LENGTH_MAX:g}] m')
-    return value
+    return validate_in_range(length, 'length', LENGTH_MIN, LENGTH_MAX, 'm')
 
 
 def contact_force(y):

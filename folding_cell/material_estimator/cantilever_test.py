@@ -41,10 +41,9 @@ def estimate_from_cantilever(overhang, angle):
     from scipy.optimize import brentq
 
     from folding_planner.cantilever import chord_angle
+    from folding_planner.model import validate_in_range
 
-    if not isinstance(overhang, (int, float)) or not math.isfinite(overhang) \
-            or not 0.01 <= overhang <= 2.0:
-        raise InvalidInputError(f'overhang must be in [0.01, 2.0] m (got {overhang!r})')
+    overhang = validate_in_range(overhang, 'overhang', 0.01, 2.0, 'm')
     low = chord_angle(_BRACKET[0] / overhang ** 3, overhang)
     high = chord_angle(_BRACKET[1] / overhang ** 3, overhang)
     if not isinstance(angle, (int, float)) or not math.isfinite(angle) or not low < angle < high:
