@@ -26,7 +26,7 @@ import numpy as np
 from folding_planner import model
 from folding_planner.continuation import follow
 from folding_planner.errors import SolverError
-from folding_planner.state_solver import (at_end, at_start, flat_state,
+from folding_planner.state_solver import (at_end, at_start, flat_state, log_eta_tangent,
                                           solve_state, uniform_mesh)
 
 
@@ -99,20 +99,26 @@ def continue_in_eta(state, eta, max_factor=4.0, min_factor=1.01):
     """Folded states from ``state`` to ``eta`` by steps in ``log eta`` (eq. 8 throughout).
 
     Each step solves on the mesh its own eta needs, from the secant
-    extrapolation (in ``log eta``) of the last two states; a failed step is
+    extrapolation (in ``log eta``) of the last two states (the first from the
+    tangent, ``log_eta_tangent``); a failed step is
     halved, a step that cannot be made smaller than ``min_factor`` is reported.
     """
     length = state.length
     target = math.log(eta)
-    current, previous = state, None
+    current, previous, tangent = state, None, None
     step = min(math.log(max_factor), abs(target - math.log(state.eta)))
     while abs(target - math.log(current.eta)) > 1e-12:
         log_now = math.log(current.eta)
         log_next = log_now + math.copysign(min(step, abs(target - log_now)), target - log_now)
         eta_next = eta if abs(log_next - target) < 1e-12 else math.exp(log_next)
         mesh = uniform_mesh(length, eta_next)
-        guess = current.on_mesh(mesh)
-        if previous is not None:
+        if previous is None:
+            if tangent is None:
+                tangent = log_eta_tangent(current, folded_conditions(length))
+            guess = np.array([np.interp(mesh, current.s, row) for row in
+                              current.Y + tangent * (log_next - log_now)])
+        else:
+            guess = current.on_mesh(mesh)
             slope = (guess - previous.on_mesh(mesh)) / (log_now - math.log(previous.eta))
             guess = guess + slope * (log_next - log_now)
         try:

@@ -92,6 +92,13 @@ def rhs(Y_, eta):
     return F
 
 
+def rhs_log_eta_derivative(Y_, eta):
+    """``dF / d(log eta)``: eta enters eq. (4) only, as a factor, so it is ``F[K]`` there."""
+    dF = np.zeros_like(Y_)
+    dF[K] = eta * (Y_[HX] * np.sin(Y_[THETA]) - Y_[HY] * np.cos(Y_[THETA]))
+    return dF
+
+
 JACOBIAN_PATTERN = ((X, THETA), (Y, THETA), (THETA, K), (K, THETA), (K, HX), (K, HY), (HY, Y))
 
 

@@ -18,17 +18,21 @@ A solve that does not converge raises ``SolverError`` naming the state and the
 residual reached: the caller never gets a wrong answer silently.
 """
 
+import math
 from dataclasses import dataclass, field
 from functools import lru_cache
 
 import numpy as np
-from scipy.linalg import LinAlgError, solve_banded
+from scipy.linalg import LinAlgError
+from scipy.linalg.lapack import dgbsv
 
 from folding_planner import model
 from folding_planner.errors import SolverError
 
 NEWTON_TOL = 1e-7
 NEWTON_MAX_ITER = 30
+# Relative Newton steps below this are taken to be in the quadratic regime.
+QUADRATIC_REGIME = 1e-3
 # The contact force (7) is singular at y = 0: a Newton step may shrink the
 # height of a node by at most this factor, so no iterate ever crosses the table.
 MAX_HEIGHT_SHRINK = 0.3
@@ -134,29 +138,48 @@ def _sparsity(n):
     return np.concatenate([rows_id, rows_j]), np.concatenate([cols_id, cols_j])
 
 
+@dataclass(frozen=True)
+class _BandLayout:
+    """Where the collocation Jacobian's entries go in LAPACK's band storage."""
+    position: np.ndarray
+    lower: int
+    upper: int
+    template: np.ndarray
+    scatter: np.ndarray
+
+
 @lru_cache(maxsize=64)
-def _banded_order(n, condition_nodes):
-    """Equation order that makes the Jacobian banded, and its bandwidths.
+def _band_layout(n, condition_entries):
+    """Equation order that makes the Jacobian banded, its bandwidths and storage.
 
     The collocation rows of interval i sit between nodes i and i+1, a condition
     at node j just before interval j: every row then touches at most two
     neighbouring nodes' columns, so the matrix is banded (bandwidth ~ 12) and
-    LAPACK's banded LU solves it in O(n).
+    LAPACK's banded LU solves it in O(n). The storage is ``dgbsv``'s, built
+    transposed (``A[r, c]`` at ``[c, lower + upper + r - c]``) so that its
+    transpose is the Fortran-ordered array LAPACK takes without a copy. The
+    ``template`` holds the constant entries (the identity blocks and the
+    conditions), ``scatter`` the flat positions of ``dF/dY`` at both nodes.
     """
     m = n - 1
-    keys = np.concatenate([np.repeat(np.arange(m) + 0.5, 6), np.array(condition_nodes, dtype=float)])
+    condition_nodes = np.array([j for j, _ in condition_entries], dtype=int)
+    keys = np.concatenate([np.repeat(np.arange(m) + 0.5, 6), condition_nodes.astype(float)])
     order = np.argsort(keys, kind='stable')
     position = np.empty_like(order)
     position[order] = np.arange(order.size)
     rows, cols = _sparsity(n)
-    cond_rows = 6 * m + np.arange(len(condition_nodes))
-    all_rows = position[np.concatenate([rows, cond_rows])]
-    cond_cols = 6 * np.array(condition_nodes, dtype=int)
-    lower = int(np.max(all_rows[:rows.size] - cols))
-    upper = int(np.max(cols - all_rows[:rows.size]))
-    lower = max(lower, int(np.max(all_rows[rows.size:] - cond_cols)))
-    upper = max(upper, int(np.max(cond_cols + 5 - all_rows[rows.size:])))
-    return position, all_rows, lower, upper
+    rows = np.concatenate([rows, 6 * m + np.arange(len(condition_entries))])
+    cols = np.concatenate([cols, [6 * j + c for j, c in condition_entries]])
+    rows = position[rows]
+    lower, upper = int(np.max(rows - cols)), int(np.max(cols - rows))
+    width = 2 * lower + upper + 1
+    flat = cols * width + lower + upper + rows - cols
+    identity = 12 * m
+    jacobian = identity + 2 * len(model.JACOBIAN_PATTERN) * m
+    template = np.zeros((6 * n, width))
+    template.ravel()[flat[:identity]] = np.repeat([-1.0, 1.0], 6 * m)
+    template.ravel()[flat[jacobian:]] = 1.0
+    return _BandLayout(position, lower, upper, template, flat[identity:jacobian])
 
 
 def collocation_residual(Y_, h, eta, conditions):
@@ -167,32 +190,42 @@ def collocation_residual(Y_, h, eta, conditions):
     return np.concatenate([R.T.ravel(), bc])
 
 
-def _condition_nodes(conditions, n):
-    return tuple(int(c.node % n) for c in conditions)
+def _condition_entries(conditions, n):
+    return tuple((int(c.node % n), int(c.component)) for c in conditions)
 
 
 def newton_step(Y_, h, eta, conditions, R):
-    """Solve ``J dz = -R`` with the analytic, banded collocation Jacobian."""
+    """Solve ``J dz = -R`` with the analytic, banded collocation Jacobian (LAPACK ``dgbsv``)."""
     n = Y_.shape[1]
-    m = n - 1
-    nodes = _condition_nodes(conditions, n)
-    position, all_rows, lower, upper = _banded_order(n, nodes)
-    rows, cols = _sparsity(n)
+    layout = _band_layout(n, _condition_entries(conditions, n))
     J = model.jacobian_entries(Y_, eta)
     half_h = 0.5 * h
-    data = np.concatenate([-np.ones(6 * m), np.ones(6 * m),
-                           (-half_h * J[:, :-1]).T.ravel(), (-half_h * J[:, 1:]).T.ravel(),
-                           np.ones(len(conditions))])
-    cond_cols = np.array([6 * j + c.component for j, c in zip(nodes, conditions)])
-    all_cols = np.concatenate([cols, cond_cols])
-    N = 6 * n
-    ab = np.zeros((lower + upper + 1, N))
-    ab[upper + all_rows - all_cols, all_cols] = data
-    rhs_ = np.empty(N)
-    rhs_[position] = -R
-    dz = solve_banded((lower, upper), ab, rhs_, overwrite_ab=True, overwrite_b=True,
-                      check_finite=False)
+    ab = layout.template.copy()
+    ab.ravel()[layout.scatter] = np.concatenate([(-half_h * J[:, :-1]).T.ravel(),
+                                                 (-half_h * J[:, 1:]).T.ravel()])
+    rhs_ = np.empty(6 * n)
+    rhs_[layout.position] = -R
+    _, _, dz, info = dgbsv(layout.lower, layout.upper, ab.T, rhs_, overwrite_ab=True,
+                           overwrite_b=True)
+    if info > 0:
+        raise LinAlgError(f'zero pivot in column {info} of the collocation Jacobian')
     return dz.reshape(-1, 6).T
+
+
+def log_eta_tangent(state, conditions):
+    """``dY / d(log eta)`` along the states of fixed point conditions through ``state``.
+
+    Differentiating the collocation equations ``R(Y, eta) = 0`` gives
+    ``J dY/dp = -dR/dp`` with ``dR_i/dp = -(h_i / 2) (dF_i + dF_{i+1})``,
+    ``dF = model.rhs_log_eta_derivative`` (the conditions do not depend on eta):
+    one linear solve with the state's own Jacobian, the first-order predictor
+    of a continuation in eta.
+    """
+    h = np.diff(state.s)
+    dF = model.rhs_log_eta_derivative(state.Y, state.eta)
+    dR = -0.5 * h * (dF[:, 1:] + dF[:, :-1])
+    dR = np.concatenate([dR.T.ravel(), np.zeros(len(conditions))])
+    return newton_step(state.Y, h, state.eta, conditions, dR)
 
 
 def _height_safe_step(Y_, dY):
@@ -203,6 +236,17 @@ def _height_safe_step(Y_, dY):
         return 1.0
     limit = np.min((1.0 - MAX_HEIGHT_SHRINK) * Y_[model.Y][falling] / -dy[falling])
     return min(1.0, float(limit))
+
+
+def _converges_within(step, previous_step, tol):
+    """Whether the iterate after this Newton step is already within ``tol``.
+
+    In Newton's quadratic regime ``e_{k+1} = C e_k^2``; estimating ``C`` from
+    the last two steps gives ``e_{k+1} ~ e_k^3 / e_{k-1}^2``, so the step that
+    would only confirm convergence (and cost one more banded LU) is not taken.
+    Only for steps already below ``QUADRATIC_REGIME``, where the estimate holds.
+    """
+    return step < QUADRATIC_REGIME and step ** 3 < tol * previous_step ** 2
 
 
 def solve_state(s, guess, eta, conditions, name='state', length=None,
@@ -222,6 +266,7 @@ def solve_state(s, guess, eta, conditions, name='state', length=None,
         Y_[model.Y] = np.maximum(Y_[model.Y], 0.5 * model.Y_REST)
     R = collocation_residual(Y_, h, eta, conditions)
     norm = np.linalg.norm(R)
+    step = math.inf
     for iteration in range(1, max_iter + 1):
         try:
             dY = newton_step(Y_, h, eta, conditions, R)
@@ -233,8 +278,8 @@ def solve_state(s, guess, eta, conditions, name='state', length=None,
             raise SolverError(f'{name}: singular Jacobian at eta = {eta:g}; '
                               f'residual {np.max(np.abs(R)):.2e}',
                               state=name, residual=float(np.max(np.abs(R))))
-        step = np.max(np.abs(dY) / (1.0 + np.abs(Y_)))
-        if step < tol:
+        previous_step, step = step, np.max(np.abs(dY) / (1.0 + np.abs(Y_)))
+        if step < tol or _converges_within(step, previous_step, tol):
             Y_ = Y_ + dY
             R = collocation_residual(Y_, h, eta, conditions)
             return StripState(s=s, Y=Y_, eta=float(eta),
