@@ -7,9 +7,9 @@ import pytest
 
 from folding_planner import model
 from folding_planner.errors import InvalidInputError
-from folding_planner.folded_state import lifting_conditions
-from folding_planner.state_solver import (collocation_residual, flat_state, newton_step,
-                                          solve_state, uniform_mesh)
+from folding_planner.folded_state import folded_conditions, lifting_conditions, solve_folded_state
+from folding_planner.state_solver import (collocation_residual, flat_state, log_eta_tangent,
+                                          newton_step, solve_state, uniform_mesh)
 
 
 def test_contact_force_carries_the_weight_at_the_float_height():
@@ -45,6 +45,21 @@ def test_newton_step_solves_the_linearised_collocation_equations():
     R0 = collocation_residual(Y_, h, eta, conditions)
     R1 = collocation_residual(Y_ + newton_step(Y_, h, eta, conditions, R0), h, eta, conditions)
     assert np.max(np.abs(R1)) < 1e-3 * np.max(np.abs(R0))
+
+
+def test_log_eta_tangent_is_the_derivative_of_the_folded_state_in_eta():
+    # the tangent predictor must be dY/d(log eta) of the collocation solutions:
+    # a central difference over +-0.2 % in eta on the same mesh agrees to O(delta^2)
+    # (relative to each component's size; Hx of (8) is near 0, the most sensitive)
+    eta, length, delta = 2e4, 1.0, 0.002
+    base = solve_folded_state(eta, length)
+    conditions = folded_conditions(length)
+    up, down = (solve_state(base.s, base.Y, eta * math.exp(sign * delta), conditions)
+                for sign in (1, -1))
+    numeric = (up.Y - down.Y) / (2 * delta)
+    tangent = log_eta_tangent(base, conditions)
+    scale = np.max(np.abs(numeric), axis=1, keepdims=True) + 1e-9
+    assert np.max(np.abs(tangent - numeric) / scale) < 1e-2
 
 
 @pytest.mark.parametrize('eta', [1e3, 1e6])

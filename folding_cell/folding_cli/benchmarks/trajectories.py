@@ -9,10 +9,14 @@ ETA_T = 1e5
 ETA_M = 7.7e4  # Table 1: denim, folded with the 1.0e5 trajectory
 
 
-def _map_small():
+def _full_map():
+    """Fig. 8's map, 24 trajectories x 22 materials on both cores; the pairs without a d."""
+    import numpy as np
+
     from folding_planner.displacement_map import compute_map
 
-    return compute_map(n_eta_t=4, n_eta_m=4, processes=2, progress=False)
+    result = compute_map(n_eta_t=22, n_eta_m=22, processes=2, progress=False)
+    return {'pairs': int(result.d.size), 'pairs_without_d': int(np.isnan(result.d).sum())}
 
 
 def cases():
@@ -33,5 +37,6 @@ def cases():
         BenchCase(name=f'simulation eta_t={ETA_T:g} eta_m={ETA_M:g}',
                   run=lambda: simulate_fold(cache['trajectory'], ETA_M), setup=setup, repeats=3,
                   target_s=1.0),
-        BenchCase(name='displacement map 6 x 4 (2 processes)', run=_map_small, repeats=1),
+        BenchCase(name='displacement map 24 x 22 (2 processes)', run=_full_map, repeats=1,
+                  target_s=600.0),
     ]
