@@ -26,9 +26,13 @@ backward, built first, from the folded state (8) backwards
     the fixed edge) over the first quarter of the rise, ``u`` rises up to the
     forward phase's last height. ``s_j`` is the node that touches first: start
     from the touch point of (8), take the phase's first touch and rebuild until
-    they agree (``bvp_trajectory_states``). In folding order the edge comes
-    down, the upper layer touches first at ``s_j`` with ``x(s_j) = s_j``
-    (d = 0, Sect. 4.1) and is laid onto the table, ending exactly in (8).
+    they agree to the mesh (``bvp_trajectory_states``; from eta = 1e3 to 1e6
+    two builds: one on adaptive steps with its peel-off walked again finely,
+    one fine around that first touch). Each build rises only until the upper
+    layer has peeled off, the accepted one then on to the top. In folding
+    order the edge comes down, the upper layer touches first at ``s_j`` (or at
+    the node before, with ``s_j`` down too) with ``x(s_j) = s_j`` (d = 0,
+    Sect. 4.1) and is laid onto the table, ending exactly in (8).
 backward (a) and (b)
     from the end of the forward phase to the backward phase's first state,
     the same conditions at the same height with the place of ``s_j`` moved
@@ -136,24 +140,17 @@ def pinned_lift_conditions(length, j, x_c, height):
             at_end(model.K, 0.0), at_end(model.Y, height), PointCondition(j, model.X, x_c)]
 
 
-def backward_states(folded, j, height, touch_height=None):
-    """The backward phase, from the folded state (8) backwards: the upper layer peeled off.
+def backward_conditions(folded, j, height):
+    """The backward phase's conditions at the gripper height ``u``, rising to ``height``.
 
-    Every state is an equilibrium of the whole strip: the gripper, a free hinge,
-    rises from the table to ``height``, in steps of ``BACKWARD_STEP`` within
-    ``TOUCH_WINDOW`` of ``touch_height`` (where the upper layer leaves the
-    table within a few mm of rise, and the simulation interpolates between
-    these states) and adaptive steps elsewhere (all of it when
-    ``touch_height`` is None), with node ``j`` held (``pinned_lift_conditions``) at a
-    place that moves, over the first ``PIN_RAMP`` of the rise,
-    from ``x_8(s_j)`` (its place in (8)) to ``s_j``: the place from which the
-    rest of the strip laid flat ends on the fixed edge (Sect. 4.1, d = 0). The
-    two differ by the length the upper layer of (8) is arched past ``s_j``,
-    ``x_8(s_j) - s_j = integral of (1 - cos theta) over [s_j, l]`` (1 mm at
-    eta = 1e3, nothing for a flat upper layer). Returned in folding order: it
-    ends in (8).
+    ``pinned_lift_conditions`` with node ``j`` held at a place that moves, over
+    the first ``PIN_RAMP`` of the rise, from ``x_8(s_j)`` (its place in (8)) to
+    ``s_j``: the place from which the rest of the strip laid flat ends on the
+    fixed edge (Sect. 4.1, d = 0). The two differ by the length the upper layer
+    of (8) is arched past ``s_j``, ``x_8(s_j) - s_j = integral of (1 - cos
+    theta) over [s_j, l]`` (1 mm at eta = 1e3, nothing for a flat upper layer).
     """
-    length, eta = folded.length, folded.eta
+    length = folded.length
     u0, u1 = folded.y[-1], folded.y[-1] + PIN_RAMP * (height - folded.y[-1])
     x8, x_flat = folded.x[j], folded.s[j]
 
@@ -161,21 +158,119 @@ def backward_states(folded, j, height, touch_height=None):
         w = min(1.0, (u - u0) / (u1 - u0))
         return pinned_lift_conditions(length, j, x8 + w * (x_flat - x8), u)
 
-    name = f'backward phase eta = {eta:g}'
-    coarse = dict(step=0.02 * length, max_step=0.08 * length, fast_iterations=6)
-    fine = dict(step=BACKWARD_STEP * length, max_step=BACKWARD_STEP * length, fast_iterations=6)
+    return conditions
+
+
+def step_rules(length):
+    """``follow`` options of the backward phase: adaptive steps, and steps of ``BACKWARD_STEP``."""
+    return (dict(step=0.02 * length, max_step=0.08 * length, fast_iterations=6),
+            dict(step=BACKWARD_STEP * length, max_step=BACKWARD_STEP * length, fast_iterations=6))
+
+
+def backward_steps(folded, j, height, touch_height=None, stop=None, resume=None):
+    """The backward phase, from the folded state (8) backwards: the upper layer peeled off.
+
+    Every state is an equilibrium of the whole strip: the gripper, a free hinge,
+    rises from the table to ``height``, in steps of ``BACKWARD_STEP`` within
+    ``TOUCH_WINDOW`` of ``touch_height`` (where the upper layer leaves the
+    table within a few mm of rise, and the simulation interpolates between
+    these states) and adaptive steps elsewhere (all of it when
+    ``touch_height`` is None), with node ``j`` held (``backward_conditions``).
+
+    ``stop(state) -> bool`` ends the rise at the first state for which it is
+    true; ``resume``, the steps of such a stopped build (same ``j`` and
+    ``touch_height``), continues it to ``height`` by the same pieces, step
+    rules and secant predictor (``carried_secant``), so it ends in the states
+    of a build that was not stopped (only the step size starts afresh: the
+    same in the touch window, whose steps are fixed). Returns the
+    ``ContinuationStep`` list in rising order (t = height, the reverse of
+    folding order), from (8) up.
+    """
+    length, eta = folded.length, folded.eta
+    u0 = folded.y[-1]
+    conditions = backward_conditions(folded, j, height)
+    coarse, fine = step_rules(length)
     if touch_height is None:
         pieces = [(height, coarse)]
     else:
         window = TOUCH_WINDOW * length
         pieces = [(max(u0, touch_height - window), coarse),
                   (min(height, touch_height + window), fine), (height, coarse)]
-    steps = [ContinuationStep(u0, folded)]
+    steps = list(resume) if resume else [ContinuationStep(u0, folded)]
+    bottom = u0
     for top, options in pieces:
         if top > steps[-1].t:
-            steps += follow(conditions, steps[-1].state, steps[-1].t, top, eta, name=name,
-                            **options)[1:]
-    return [step.state for step in reversed(steps)]
+            # A stopped build resumed inside a piece: the walk goes on from its secant.
+            if bottom < steps[-1].t:
+                options = dict(options, **carried_secant(steps))
+            steps += follow(conditions, steps[-1].state, steps[-1].t, top, eta,
+                            name=f'backward phase eta = {eta:g}', stop=stop, **options)[1:]
+            if stop is not None and stop(steps[-1].state):
+                break
+        bottom = max(bottom, top)
+    return steps
+
+
+def resolve_peel_off(folded, j, height, steps):
+    """A build on adaptive steps stopped by ``peeled_off``, its last step walked again finely.
+
+    From its last state that touches, in steps of ``BACKWARD_STEP`` up to the
+    first that does not: the first touch at the resolution of the touch
+    window. That resolution, not the node held, is what moves the first touch
+    most: at eta = 1e5 the build holding 405 touches first at 399 on adaptive
+    steps and at 396 resolved, as does the build holding 399. So the next
+    build holds a node next to the one the iteration converges to, after at
+    most 32 fine steps (an adaptive step is at most 8 cm; 2-6 from 1e3 to 1e6)
+    instead of a whole fine build.
+    """
+    if len(steps) < 2 or not peeled_off(steps[-1].state):
+        return steps
+    touching = steps[:-1]
+    fine = step_rules(folded.length)[1]
+    return touching + follow(backward_conditions(folded, j, height), touching[-1].state,
+                             touching[-1].t, height, folded.eta,
+                             name=f'backward phase eta = {folded.eta:g}', stop=peeled_off,
+                             **fine, **carried_secant(touching))[1:]
+
+
+def carried_secant(steps):
+    """``follow`` options going on from ``steps`` with their secant (``CarriedSecant``)."""
+    if len(steps) < 2:
+        return {}
+    secant = CarriedSecant(steps)
+    return dict(predict=secant.predict, on_branch=secant.record)
+
+
+class CarriedSecant:
+    """``follow``'s secant predictor carried over into a walk that goes on from ``steps``.
+
+    ``follow`` starts every walk on the plain last state; a walk that goes on
+    from a stopped build would lose the secant where the upper layer peels off
+    quickly and halve its step there. With the line through the last two
+    states as ``predict`` and ``record`` (``on_branch``, always true) moving it
+    on with every accepted state, the guess is
+    ``Y_1 + (t - t_1) (Y_1 - Y_0) / (t_1 - t_0)``, the one the unstopped walk makes.
+    """
+
+    def __init__(self, steps):
+        (self.t0, self.y0), (self.t1, self.y1) = ((step.t, step.state.Y) for step in steps[-2:])
+
+    def predict(self, t):
+        return self.y1 + (t - self.t1) * (self.y1 - self.y0) / (self.t1 - self.t0)
+
+    def record(self, state, t):
+        self.t0, self.y0, self.t1, self.y1 = self.t1, self.y1, t, state.Y
+        return True
+
+
+def peeled_off(state):
+    """Whether the upper layer of a backward-phase state no longer touches the table.
+
+    The phase starts in (8), whose upper layer lies on the table, and peels it
+    off as the gripper rises: the first state that does not touch is past the
+    first touch (in folding order), and nothing above it is needed to find it.
+    """
+    return touch_point(state) is None
 
 
 def forward_states(eta, length, mesh, touchdown):
@@ -218,22 +313,49 @@ def bvp_trajectory_states(eta_t, length):
 
     The node held in the backward phase is the one that touches first: start
     from the touch point of (8) and take the backward phase's first touch
-    until they agree (``PIN_ITERATIONS`` at most; the first build on adaptive
-    steps only, the others fine around the previous first touch). Then the first touch lands
-    at its place in (8), which is what d = 0 for ``eta_m = eta_t`` needs
-    (Sect. 4.1). Backward (a) runs up to that state, backward (b) from there.
+    until they agree to the mesh (``PIN_ITERATIONS`` builds at most; the first
+    on adaptive steps with its peel-off walked again finely,
+    ``resolve_peel_off``, the others fine around the previous first touch: from
+    eta = 1e3 to 1e6 the second build is accepted). A build rises only until
+    the upper layer has peeled off (``peeled_off``), which is all the first
+    touch needs; the accepted build then goes on to the forward phase's last
+    height as one walk would.
+
+    The first touch ``s*`` lies between two nodes, and the iteration can
+    alternate between them (``j -> j + 1 -> j``). A build holding ``j`` is
+    accepted when its first touching node is ``j``, or ``j - 1`` with node ``j``
+    on the table too. Then, with ``x(s_j) = s_j``, the first touch is off its
+    place by
+
+        d = x(s_{j-1}) - s_{j-1} = integral of (1 - cos theta) over [s_{j-1}, s_j]
+          ~ h theta^2 / 2
+
+    (0.01 mm at eta = 1e5), and the held node is in contact: the hold is the
+    no-slip of the upper layer on the table (Sect. 4) that it stands for. The
+    other of the pair, ``j`` held while ``j + 1`` touches first, holds a node
+    still in the air, a horizontal force on the free strip that the simulation
+    (eq. 9) does not have (at eta = 1e5, where builds holding 396 and 397
+    alternated, d = 0.28 mm holding 396 and 0.007 mm holding 397): it is
+    rebuilt holding ``j + 1``. So the first touch lands at its place in (8),
+    which is what d = 0 for ``eta_m = eta_t`` needs (Sect. 4.1). Backward (a)
+    runs up to that state, backward (b) from there.
     """
     folded = solve_folded_state(eta_t, length)
     phase_f = forward_states(eta_t, length, folded.s, lift_off_point(folded))
-    j, touch_height = touch_point_of_folded(folded), None
+    height = phase_f[-1].y[-1]
+    j_first, touch_height = touch_point_of_folded(folded), None
     for _ in range(PIN_ITERATIONS):
-        backward = backward_states(folded, j, phase_f[-1].y[-1], touch_height)
+        j, window = j_first, touch_height
+        steps = backward_steps(folded, j, height, window, stop=peeled_off)
+        if window is None:
+            steps = resolve_peel_off(folded, j, height, steps)
+        backward = [step.state for step in reversed(steps)]
         touching = backward[first_touch(backward)]
-        j_first, resolved = touch_point(touching), touch_height is not None
-        touch_height = touching.y[-1]
-        if j_first == j and resolved:
+        j_first, touch_height = touch_point(touching), touching.y[-1]
+        if window is not None and j - 1 <= j_first <= j and touching.y[j] <= Y_TOUCH:
             break
-        j = j_first
+    backward = [step.state for step in reversed(backward_steps(folded, j, height, window,
+                                                                resume=steps))]
     connect = connecting_states(phase_f[-1], backward[0], j)
     backward = connect[1:-1] + backward
     touch = first_touch(backward)
