@@ -37,7 +37,8 @@ class ContinuationStep:
 
 
 def follow(conditions, state0, t0, t1, eta, name, step=None, min_step=None, max_step=None,
-           stop=None, fast_iterations=5, newton_max_iter=12, predict=None, on_branch=None):
+           stop=None, fast_iterations=5, newton_max_iter=12, predict=None, on_branch=None,
+           before=None):
     """Follow the states of ``conditions(t)`` from ``state0`` (at ``t0``) to ``t1``.
 
     ``eta`` is a number or a function of ``t`` (continuation in the material).
@@ -50,6 +51,8 @@ def follow(conditions, state0, t0, t1, eta, name, step=None, min_step=None, max_
     retraces that branch where another one crosses it, and a halved step still
     gives a guess closer to the last state. ``on_branch(state, t) -> bool``,
     when given, rejects (halves) a step whose state has left that branch.
+    ``before``, the ``ContinuationStep`` preceding ``state0`` on its branch,
+    lets a walk that goes on from an earlier one start with their secant.
     Returns the list of ``ContinuationStep``.
     """
     span = t1 - t0
@@ -60,7 +63,7 @@ def follow(conditions, state0, t0, t1, eta, name, step=None, min_step=None, max_
     eta_of = eta if callable(eta) else (lambda _t: eta)
     s = state0.s
     steps = [ContinuationStep(t0, state0)]
-    previous = None
+    previous = before
     t = t0
     while direction * (t1 - t) > 1e-12 * max(1.0, abs(span)):
         dt = min(step, abs(t1 - t))

@@ -39,17 +39,19 @@ from folding_planner import model
 from folding_planner.continuation import LimitPointError, follow
 from folding_planner.errors import InvalidInputError, SolverError
 from folding_planner.folded_state import grasp_conditions, lifting_conditions
-from folding_planner.state_solver import at_end, at_start, flat_state, solve_state, uniform_mesh
-from folding_planner.trajectories import ANGLE_WEIGHT, touch_point
+from folding_planner.state_solver import at_end, at_start, flat_state, solve_state
+from folding_planner.trajectories import ANGLE_WEIGHT, fold_mesh, touch_point
 
-# Below this lift (fraction of l) both clamped ends are nearly at the table and
-# eq. (9) is ill-posed (the flat strip takes any tension): the simulation starts
-# from the free-hinge lift to this height.
-START_LIFT = 0.02
+# Below a lift of START_LIFTS[0] (fraction of l) both clamped ends are nearly at
+# the table and eq. (9) is ill-posed (the flat strip takes any tension): the
+# simulation starts from the free-hinge lift to that height. Where turning the
+# clamp from the free hinge's angle to the trajectory's passes a limit point
+# (the linear trajectory holds the edge nearly flat while pushing it in), it
+# starts at the next height.
+START_LIFTS = (0.02, 0.15, 0.3)
+# A simulation that snaps at more samples than this is reported, not followed on.
+MAX_JUMPS = 40
 BISECTIONS = 6
-# Mesh of the simulation: coarser than a single state's (6): d changes by well
-# under a millimetre (checked against 6 and 12) and the map runs 1.5x faster.
-NODES_PER_CONTACT_LENGTH = 4.0
 # The simulation of a trajectory's own material stays this close (fraction of l) to its states.
 BRANCH_TOLERANCE = 5e-5
 # ... plus this share of the gap between the two states interpolated (the chord's sag).
@@ -100,10 +102,10 @@ def _own_material(trajectory, eta):
 
 def _mesh(trajectory, length, eta):
     """The trajectory's own mesh for its own material (its states are then solutions on it),
-    else ``NODES_PER_CONTACT_LENGTH``."""
+    else the fold mesh of the material (``trajectories.fold_mesh``)."""
     if _own_material(trajectory, eta):
         return trajectory.states[0].s
-    return uniform_mesh(length, eta, nodes_per_contact_length=NODES_PER_CONTACT_LENGTH)
+    return fold_mesh(length, eta)
 
 
 def own_branch_predictor(trajectory, mesh, samples):
@@ -166,6 +168,23 @@ def _start_state(length, eta, mesh, poses, i0):
     return steps[-1].state
 
 
+def _start(length, eta, mesh, poses):
+    """``(sample, state)`` where the simulation starts: the first sample at each of
+    ``START_LIFTS`` in turn until ``_start_state`` finds a state there."""
+    error = None
+    for lift in START_LIFTS:
+        lifted = np.nonzero(poses[1] - model.Y_REST >= lift * length)[0]
+        if lifted.size == 0:
+            break
+        try:
+            return float(lifted[0]), _start_state(length, eta, mesh, poses, int(lifted[0]))
+        except SolverError as exc:
+            error = exc
+    if error is None:
+        raise InvalidInputError('the trajectory never lifts the grasped edge off the table')
+    raise error
+
+
 def _jump(trajectory, poses, length, eta, mesh, t_fold, last, t_end):
     """A state past a limit point at ``t_fold``.
 
@@ -222,11 +241,7 @@ def simulate_fold(trajectory, eta_m):
     poses = _poses(trajectory)
     mesh = _mesh(trajectory, length, eta)
     t_end = float(poses[0].size - 1)
-    lifted = np.nonzero(poses[1] - model.Y_REST >= START_LIFT * length)[0]
-    if lifted.size == 0:
-        raise InvalidInputError('the trajectory never lifts the grasped edge off the table')
-    t = float(lifted[0])
-    state = _start_state(length, eta, mesh, poses, int(t))
+    t, state = _start(length, eta, mesh, poses)
     ts, states, jumps = [t], [state], []
 
     def conditions(tau):
@@ -240,10 +255,14 @@ def simulate_fold(trajectory, eta_m):
     while not touched and t < t_end:
         try:
             steps = follow(conditions, state, t, t_end, eta, name=f'simulation eta = {eta:g}',
-                           step=2.0, max_step=12.0, min_step=0.05, newton_max_iter=6,
+                           step=2.0, max_step=12.0, min_step=0.05,
                            stop=lambda st: touch_point(st) is not None, predict=predict,
                            on_branch=on_branch)
         except LimitPointError as exc:
+            if len(jumps) == MAX_JUMPS:
+                raise SolverError(f'simulation of eta = {eta:g}: the strip snaps at more than '
+                                  f'{MAX_JUMPS} samples (the last at {exc.t:.4g}); no d',
+                                  state='simulation') from None
             t, state = _jump(trajectory, poses, length, eta, mesh, exc.t, exc.last_state, t_end)
             jumps.append(exc.t)
             ts.append(t)

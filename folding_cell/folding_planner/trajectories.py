@@ -56,9 +56,12 @@ import numpy as np
 from folding_planner import model
 from folding_planner.continuation import ContinuationStep, follow
 from folding_planner.errors import InvalidInputError, SolverError
-from folding_planner.folded_state import lifting_conditions, solve_folded_state
-from folding_planner.state_solver import PointCondition, at_end, at_start, flat_state
+from folding_planner.folded_state import folded_conditions, lifting_conditions, solve_folded_state
+from folding_planner.state_solver import (PointCondition, at_end, at_start, flat_state, solve_state,
+                                          uniform_mesh)
 
+# Nodes per contact length of a fold's mesh (``fold_mesh``).
+FOLD_NODES_PER_CONTACT_LENGTH = 4.0
 PHASES = ('forward', 'backward_a', 'backward_b')
 METHODS = ('bvp', 'linear', 'circular')
 # A point is on the table while its height is within this of the float height.
@@ -74,6 +77,18 @@ PIN_RAMP = 0.25
 BACKWARD_STEP = 0.0025
 # ... within this (fraction of l) of the first touch's height; adaptive steps elsewhere.
 TOUCH_WINDOW = 0.06
+
+
+def fold_mesh(length, eta):
+    """The mesh of a fold: the trajectory's states and the simulation (eq. 9).
+
+    ``FOLD_NODES_PER_CONTACT_LENGTH`` nodes per contact length, fewer than the
+    folded state's 6 (``state_solver.uniform_mesh``): against 6, a trajectory's
+    poses move by at most 0.6 mm and d (eta_t = eta_m, and eta_m = eta_t / 2)
+    by at most 0.1 mm from eta = 1e4 to 1e6, and a trajectory is 25-30 %
+    cheaper to plan.
+    """
+    return uniform_mesh(length, eta, nodes_per_contact_length=FOLD_NODES_PER_CONTACT_LENGTH)
 
 
 @dataclass
@@ -234,33 +249,8 @@ def resolve_peel_off(folded, j, height, steps):
 
 
 def carried_secant(steps):
-    """``follow`` options going on from ``steps`` with their secant (``CarriedSecant``)."""
-    if len(steps) < 2:
-        return {}
-    secant = CarriedSecant(steps)
-    return dict(predict=secant.predict, on_branch=secant.record)
-
-
-class CarriedSecant:
-    """``follow``'s secant predictor carried over into a walk that goes on from ``steps``.
-
-    ``follow`` starts every walk on the plain last state; a walk that goes on
-    from a stopped build would lose the secant where the upper layer peels off
-    quickly and halve its step there. With the line through the last two
-    states as ``predict`` and ``record`` (``on_branch``, always true) moving it
-    on with every accepted state, the guess is
-    ``Y_1 + (t - t_1) (Y_1 - Y_0) / (t_1 - t_0)``, the one the unstopped walk makes.
-    """
-
-    def __init__(self, steps):
-        (self.t0, self.y0), (self.t1, self.y1) = ((step.t, step.state.Y) for step in steps[-2:])
-
-    def predict(self, t):
-        return self.y1 + (t - self.t1) * (self.y1 - self.y0) / (self.t1 - self.t0)
-
-    def record(self, state, t):
-        self.t0, self.y0, self.t1, self.y1 = self.t1, self.y1, t, state.Y
-        return True
+    """``follow`` options going on from ``steps`` with the secant through their last two."""
+    return dict(before=steps[-2]) if len(steps) >= 2 else {}
 
 
 def peeled_off(state):
@@ -341,6 +331,9 @@ def bvp_trajectory_states(eta_t, length):
     runs up to that state, backward (b) from there.
     """
     folded = solve_folded_state(eta_t, length)
+    mesh = fold_mesh(length, eta_t)
+    folded = solve_state(mesh, folded.on_mesh(mesh), eta_t, folded_conditions(length),
+                         name=f'folded state eta = {eta_t:g} on the fold mesh', length=length)
     phase_f = forward_states(eta_t, length, folded.s, lift_off_point(folded))
     height = phase_f[-1].y[-1]
     j_first, touch_height = touch_point_of_folded(folded), None

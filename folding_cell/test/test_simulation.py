@@ -55,6 +55,17 @@ def test_pliable_end_trajectory_folds_better_than_the_stiff_end():
     assert abs(d_pliable) < abs(d_stiff)
 
 
+@pytest.mark.parametrize('eta_m', [1e3, 1e4, 1e5])
+def test_linear_trajectory_folds_stiff_to_medium_materials(eta_m):
+    # the linear trajectory holds the edge nearly flat while pushing it in: its
+    # start passes a limit point at 2 cm of lift, and the simulation must start
+    # higher up rather than give no d; the edge lands on the lower half of the
+    # strip, so |d| < l / 2 by geometry
+    result = simulate_fold(plan_trajectory(1e5, 1.0, 'linear'), eta_m)
+    assert result.touched
+    assert abs(result.displacement) < 0.5
+
+
 @pytest.mark.parametrize('eta_m', [0.0, -1.0, math.nan, math.inf, 1e8])
 def test_bad_material_is_rejected(circular, eta_m):
     with pytest.raises(InvalidInputError):
