@@ -27,7 +27,8 @@ the first touch found is still the first sample whose solved state touches.
 Where the family of states folds (a limit point: the strip snaps) the
 simulation jumps: past the fold it starts from the trajectory's own states
 near that pose (a ``bvp`` trajectory carries them) or lets the strip settle on
-a free hinge and turns the clamp back; the jumps are reported. A jump that finds no state raises SolverError.
+a free hinge and turns the clamp back; the jumps are reported. A jump that
+finds no state, or more than ``MAX_JUMPS`` snaps, raises SolverError.
 """
 
 import math
