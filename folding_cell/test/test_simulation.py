@@ -6,7 +6,8 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from folding_planner.errors import InvalidInputError
+from folding_planner import simulation
+from folding_planner.errors import InvalidInputError, SolverError
 from folding_planner.simulation import simulate_fold
 from folding_planner.trajectories import plan_trajectory
 
@@ -64,6 +65,14 @@ def test_linear_trajectory_folds_stiff_to_medium_materials(eta_m):
     result = simulate_fold(plan_trajectory(1e5, 1.0, 'linear'), eta_m)
     assert result.touched
     assert abs(result.displacement) < 0.5
+
+
+def test_a_simulation_that_keeps_snapping_is_reported(circular, monkeypatch):
+    # the circular trajectory snaps a 1e4 strip several times (4 with the default
+    # budget); with a budget of one the simulation must stop with a reason, no d
+    monkeypatch.setattr(simulation, 'MAX_JUMPS', 1)
+    with pytest.raises(SolverError, match='snaps at more than 1 samples'):
+        simulate_fold(circular, 1e4)
 
 
 @pytest.mark.parametrize('eta_m', [0.0, -1.0, math.nan, math.inf, 1e8])
