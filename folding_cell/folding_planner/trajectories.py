@@ -26,9 +26,9 @@ backward, built first, from the folded state (8) backwards
     the fixed edge) over the first quarter of the rise, ``u`` rises up to the
     forward phase's last height. ``s_j`` is the node that touches first: start
     from the touch point of (8), take the phase's first touch and rebuild until
-    they agree to the mesh (``bvp_trajectory_states``; from eta = 1e3 to 1e6
-    two builds: one on adaptive steps with its peel-off walked again finely,
-    one fine around that first touch). Each build rises only until the upper
+    they agree to the mesh (``bvp_trajectory_states``; at eta = 1e3 ... 1e6
+    on the fold mesh two builds, three at 1e5: one on adaptive steps with its
+    peel-off walked again finely, then fine around that first touch). Each build rises only until the upper
     layer has peeled off, the accepted one then on to the top. In folding
     order the edge comes down, the upper layer touches first at ``s_j`` (or at
     the node before, with ``s_j`` down too) with ``x(s_j) = s_j`` (d = 0,
@@ -232,8 +232,8 @@ def resolve_peel_off(folded, j, height, steps):
     From its last state that touches, in steps of ``BACKWARD_STEP`` up to the
     first that does not: the first touch at the resolution of the touch
     window. That resolution, not the node held, is what moves the first touch
-    most: at eta = 1e5 the build holding 405 touches first at 399 on adaptive
-    steps and at 396 resolved, as does the build holding 399. So the next
+    most: at eta = 1e5 on the 6-node mesh the build holding 405 touches first
+    at 399 on adaptive steps and at 396 resolved, as does the build holding 399. So the next
     build holds a node next to the one the iteration converges to, after at
     most 32 fine steps (an adaptive step is at most 8 cm; 2-6 from 1e3 to 1e6)
     instead of a whole fine build.
@@ -305,8 +305,9 @@ def bvp_trajectory_states(eta_t, length):
     from the touch point of (8) and take the backward phase's first touch
     until they agree to the mesh (``PIN_ITERATIONS`` builds at most; the first
     on adaptive steps with its peel-off walked again finely,
-    ``resolve_peel_off``, the others fine around the previous first touch: from
-    eta = 1e3 to 1e6 the second build is accepted). A build rises only until
+    ``resolve_peel_off``, the others fine around the previous first touch: of
+    1e3, 3e3, 1e4, 3e4, 6e4, 1e5, 3e5, 1e6 the second build is accepted, at 1e5
+    the third). A build rises only until
     the upper layer has peeled off (``peeled_off``), which is all the first
     touch needs; the accepted build then goes on to the forward phase's last
     height as one walk would.
@@ -324,8 +325,9 @@ def bvp_trajectory_states(eta_t, length):
     no-slip of the upper layer on the table (Sect. 4) that it stands for. The
     other of the pair, ``j`` held while ``j + 1`` touches first, holds a node
     still in the air, a horizontal force on the free strip that the simulation
-    (eq. 9) does not have (at eta = 1e5, where builds holding 396 and 397
-    alternated, d = 0.28 mm holding 396 and 0.007 mm holding 397): it is
+    (eq. 9) does not have (at eta = 1e5 on the 6-node mesh, where builds
+    holding 396 and 397 alternated, d = 0.28 mm holding 396 and 0.007 mm
+    holding 397): it is
     rebuilt holding ``j + 1``. So the first touch lands at its place in (8),
     which is what d = 0 for ``eta_m = eta_t`` needs (Sect. 4.1). Backward (a)
     runs up to that state, backward (b) from there.
