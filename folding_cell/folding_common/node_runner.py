@@ -1,8 +1,9 @@
 """Run one node of the cell: parameters checked first, clean stop on signals.
 
 SIGINT and SIGTERM shut the rclpy context down (rclpy's own signal handlers);
-the executor then returns and the node is destroyed, so stopping a node prints
-no traceback and leaves no thread behind.
+the executor then returns (or, in a known race, raises while the context goes
+away) and the node is destroyed, so stopping a node prints no traceback and
+leaves no thread behind.
 """
 
 import sys
@@ -41,6 +42,13 @@ def run_node(node_factory, node_name, specs, argv=None, threads=None):
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RuntimeError:
+        # rclpy's signal handler shuts the context down from another thread; an
+        # executor building its wait set at that moment raises RCLError ("the
+        # given context is not valid", ros2/rclpy#968, caught likewise by
+        # ros2cli): a stop, not a failure. With the context still up it is one.
+        if rclpy.ok():
+            raise
     except (ParameterFileError, FoldingCellError) as exc:
         print(f'{node_name}: {exc}', file=sys.stderr)
         return 2
