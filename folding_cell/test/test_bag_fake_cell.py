@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from folding_cli.bringup import node_command
+from folding_recorder.errors import BagError
 from folding_recorder.mcap_bag import read_bag
 from folding_recorder.report import joint_series
 from test_bag_roundtrip import PROCESS_TIMEOUT, cli, reaped, spawn, stop  # noqa: F401 (fixture)
@@ -64,6 +65,14 @@ def spin_for(node, seconds):
 def recorder_subscribed(node, topic):
     return any(info.node_name == 'fold_recorder'
                for info in node.get_subscriptions_info_by_topic(topic))
+
+
+def recorded(path, topic):
+    """Messages of ``topic`` in the chunks ``path`` has flushed so far (0 before any)."""
+    try:
+        return sum(1 for m in read_bag(path).messages if m.channel.topic == topic)
+    except (BagError, FileNotFoundError):
+        return 0
 
 
 def fake_cell():
@@ -123,6 +132,9 @@ def test_replayed_trajectory_reproduces_joint_states(probe, tmp_path):
         assert spin_until(probe, lambda: states and recorder_subscribed(probe, '/joint_states'))
         # The recorder subscribes to the command topic once this publisher appears.
         assert spin_until(probe, lambda: command.get_subscription_count() >= 2)
+        # Discovery is not delivery: the bag must hold the cell at rest before it moves
+        # (on a loaded machine its first joint state was once recorded mid-motion).
+        assert spin_until(probe, lambda: recorded(fold_path, '/joint_states') > 0)
         command.publish(trajectory_from(states[-1]))
         spin_for(probe, MOTION_S + 1.0)
         stop(recorder)
@@ -137,6 +149,7 @@ def test_replayed_trajectory_reproduces_joint_states(probe, tmp_path):
     recorder = cli('record', '--topics', '/joint_states', '--output', str(replay_path))
     try:
         assert spin_until(probe, lambda: states and recorder_subscribed(probe, '/joint_states'))
+        assert spin_until(probe, lambda: recorded(replay_path, '/joint_states') > 0)
         player = cli('play', str(fold_path), '--topics', TRAJECTORY,
                      '--wait-for-subscribers', '30')
         _, err = player.communicate(timeout=PROCESS_TIMEOUT)
