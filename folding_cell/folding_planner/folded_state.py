@@ -26,8 +26,8 @@ import numpy as np
 from folding_planner import model
 from folding_planner.continuation import follow
 from folding_planner.errors import SolverError
-from folding_planner.state_solver import (at_end, at_start, flat_state, log_eta_tangent,
-                                          solve_state, uniform_mesh)
+from folding_planner.state_solver import (at_end, at_start, flat_state, interpolate,
+                                          log_eta_tangent, solve_state, uniform_mesh)
 
 
 def folded_conditions(length):
@@ -115,8 +115,7 @@ def continue_in_eta(state, eta, max_factor=4.0, min_factor=1.01):
         if previous is None:
             if tangent is None:
                 tangent = log_eta_tangent(current, folded_conditions(length))
-            guess = np.array([np.interp(mesh, current.s, row) for row in
-                              current.Y + tangent * (log_next - log_now)])
+            guess = interpolate(current.s, current.Y + tangent * (log_next - log_now), mesh)
         else:
             guess = current.on_mesh(mesh)
             slope = (guess - previous.on_mesh(mesh)) / (log_now - math.log(previous.eta))

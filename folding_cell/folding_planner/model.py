@@ -95,7 +95,7 @@ def rhs(Y_, eta):
 def rhs_log_eta_derivative(Y_, eta):
     """``dF / d(log eta)``: eta enters eq. (4) only, as a factor, so it is ``F[K]`` there."""
     dF = np.zeros_like(Y_)
-    dF[K] = eta * (Y_[HX] * np.sin(Y_[THETA]) - Y_[HY] * np.cos(Y_[THETA]))
+    dF[K] = rhs(Y_, eta)[K]
     return dF
 
 

@@ -293,8 +293,9 @@ def _bisect_touch(conditions, before, t0, after, t1, eta, mesh, length, predict=
     else the mean of the two; a state off that branch (``on_branch``) ends the search."""
     for _ in range(BISECTIONS):
         tm = 0.5 * (t0 + t1)
-        guess = 0.5 * (before.Y + after.Y)
-        if predict is not None:
+        if predict is None:
+            guess = 0.5 * (before.Y + after.Y)
+        else:
             guess = before.Y + predict(tm) - predict(t0)
         try:
             middle = solve_state(mesh, guess, eta, conditions(tm),

@@ -100,12 +100,18 @@ class StripState:
 
     def __call__(self, s):
         """State at arc lengths ``s`` (piecewise linear, as the trapezoidal rule), shape (6, n)."""
-        s = np.atleast_1d(np.asarray(s, dtype=float))
-        return np.array([np.interp(s, self.s, row) for row in self.Y])
+        return interpolate(self.s, self.Y, s)
 
     def on_mesh(self, mesh):
         """This state interpolated onto another mesh of the same strip (a warm start)."""
         return self(mesh)
+
+
+def interpolate(mesh, Y_, s):
+    """``Y_`` given on ``mesh`` at arc lengths ``s``, piecewise linear (as the trapezoidal
+    rule), shape (6, len(s))."""
+    s = np.atleast_1d(np.asarray(s, dtype=float))
+    return np.array([np.interp(s, mesh, row) for row in Y_])
 
 
 def uniform_mesh(length, eta, min_nodes=301, nodes_per_contact_length=6.0, max_nodes=6001):
