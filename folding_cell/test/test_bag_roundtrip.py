@@ -149,8 +149,12 @@ def test_replay_reproduces_bytes_and_schedule(recorded, tmp_path):
           f'{np.percentile(replay_errors, 95):.2f} ms (source: {np.median(source_errors):.2f}, '
           f'{np.percentile(source_errors, 95):.2f} ms), span error {span_error * 1e3:.2f} ms '
           f'over {replayed.duration_s:.3f} s')
-    worst_allowed_ms = max(20.0, 2 * np.percentile(source_errors, 95))
-    assert np.median(replay_errors) < max(2.0, 2 * np.median(source_errors))
+    # Floors from the source's 50 Hz schedule: a typical message within a tenth
+    # of its period, none later than one period (20 ms), or twice what the
+    # source itself managed on this machine, whichever is looser.
+    period_ms = PERIOD * 1e3
+    worst_allowed_ms = max(period_ms, 2 * np.percentile(source_errors, 95))
+    assert np.median(replay_errors) < max(0.1 * period_ms, 2 * np.median(source_errors))
     assert np.percentile(replay_errors, 95) < worst_allowed_ms
     # No drift: the player keeps the schedule, it does not add up delays.
     assert span_error * 1e3 < worst_allowed_ms

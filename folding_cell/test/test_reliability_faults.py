@@ -68,7 +68,8 @@ def test_a_fold_is_recorded_in_one_readable_bag(probe, bag_dir):
     bag.require_topics(['/joint_states', '/dual_arm_controller/joint_trajectory'])
     trajectories = [msg for _, msg in bag.decoded('/dual_arm_controller/joint_trajectory')]
     states = [msg for _, msg in bag.decoded('/joint_states')]
-    # The fold's own trajectory, and joint states over its whole duration (100 Hz).
+    # The fold's own trajectory (one point per timed sample, hundreds; a stop is an
+    # empty trajectory), and joint states over its whole duration (100 Hz, 90 % kept).
     assert len(trajectories) == 1 and len(trajectories[0].points) > 100
     assert len(states) >= 90 * result.duration
 
