@@ -16,7 +16,8 @@ from folding_common.params import (
 def run_node(node_factory, node_name, specs, argv=None, threads=None):
     """Validate the parameter files, start ``node_factory()`` and spin it.
 
-    ``threads`` sizes the MultiThreadedExecutor (None: rclpy's default; a node
+    A node that ends by itself has a ``done`` future (rclpy.task.Future): the
+    spin returns when it completes. ``threads`` sizes the MultiThreadedExecutor (None: rclpy's default; a node
     may set ``executor_threads`` from its parameters), so callbacks in
     different callback groups, or of a reentrant group, run concurrently.
     """
@@ -39,7 +40,11 @@ def run_node(node_factory, node_name, specs, argv=None, threads=None):
         executor = MultiThreadedExecutor(
             num_threads=getattr(node, 'executor_threads', None) or threads)
         executor.add_node(node)
-        executor.spin()
+        done = getattr(node, 'done', None)
+        if done is None:
+            executor.spin()
+        else:
+            executor.spin_until_future_complete(done)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except RuntimeError:

@@ -28,6 +28,7 @@ PARAMETERS = (
 
 def make_node():
     from rclpy.node import Node
+    from rclpy.task import Future
 
     from folding_common.params import ParameterFileError, declare_parameters
     from folding_recorder.errors import BagError
@@ -36,6 +37,7 @@ def make_node():
     class RecorderNode(Node):
         def __init__(self):
             super().__init__(NODE_NAME)
+            self.done = Future()
             params = declare_parameters(self, PARAMETERS)
             try:
                 self.recorder = FoldRecorder(
@@ -55,10 +57,13 @@ def make_node():
                 self.create_timer(params['duration'], self.finish)
 
         def finish(self):
+            if self.done.done():
+                return
             self.close_bag(self.recorder.stop())
-            # Ends the spin the way a shutdown does, without invalidating the
-            # context under the executor's other threads.
-            self.executor.shutdown(timeout_sec=0)
+            # run_node spins until this future completes: the spin ends in its own
+            # thread (an executor shut down from a callback races its wait set,
+            # ros2/rclpy#968), and the context stays valid for the others.
+            self.done.set_result(True)
 
         def close_bag(self, summary):
             if summary is None:
