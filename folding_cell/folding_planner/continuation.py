@@ -16,6 +16,7 @@ returned.
 from dataclasses import dataclass
 
 from folding_planner.errors import SolverError
+from folding_planner.fronts import blend
 from folding_planner.state_solver import solve_state
 
 
@@ -72,8 +73,8 @@ def follow(conditions, state0, t0, t1, eta, name, step=None, min_step=None, max_
         if predict is not None:
             guess = current.state.Y + predict(t_next) - predict(current.t)
         elif previous is not None:
-            slope = (current.state.Y - previous.state.Y) / (current.t - previous.t)
-            guess = current.state.Y + slope * (t_next - current.t)
+            w = (t_next - previous.t) / (current.t - previous.t)
+            guess = blend(current.state.s, previous.state.Y, current.state.Y, w)
         else:
             guess = current.state.Y
         try:

@@ -40,6 +40,7 @@ from folding_planner import model
 from folding_planner.continuation import LimitPointError, follow
 from folding_planner.errors import InvalidInputError, SolverError
 from folding_planner.folded_state import grasp_conditions, lifting_conditions
+from folding_planner.fronts import blend
 from folding_planner.state_solver import at_end, at_start, flat_state, solve_state
 from folding_planner.trajectories import ANGLE_WEIGHT, fold_mesh, touch_point
 
@@ -143,7 +144,7 @@ def own_branch_predictor(trajectory, mesh, samples):
 
     def predict(t):
         i, w = bracket(t)
-        return (1.0 - w) * state_on_mesh(i) + w * state_on_mesh(i + 1)
+        return blend(mesh, state_on_mesh(i), state_on_mesh(i + 1), w)
 
     def on_branch(state, t):
         i, _ = bracket(t)

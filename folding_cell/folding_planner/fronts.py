@@ -1,0 +1,67 @@
+"""Contact fronts of a strip state, and interpolation between states that moves them.
+
+Along a fold the points where the strip leaves the table travel along it (the
+forward phase's lift-off, the upper layer peeling off): over one continuation
+step a front moves by several contact lengths ``(2000 eta)^(-1/4)``. A state
+interpolated or extrapolated at fixed arc length (the secant predictor) then
+has two half fronts instead of one moved front, and Newton moves a front by
+about a node per iteration (6-8 iterations where 2-3 do otherwise).
+
+``blend`` interpolates in the frame of the fronts instead: the fronts'
+positions are interpolated, each state is warped (piecewise linearly in ``s``,
+ends fixed) so that its fronts sit there, and the warped states are
+interpolated. Position enters as ``x + s``, which like the other components
+is constant on the table (``x = l - s``).
+"""
+
+import numpy as np
+
+from folding_planner import model
+from folding_planner.state_solver import interpolate
+
+# Height whose crossings mark a front: the table height of ``trajectories.Y_TOUCH``.
+FRONT_HEIGHT = 1.5 * model.Y_REST
+
+
+def contact_fronts(s, Y_):
+    """Arc lengths where ``y`` crosses ``FRONT_HEIGHT`` (linear between nodes), ascending."""
+    y = Y_[model.Y] - FRONT_HEIGHT
+    i = np.nonzero((y[:-1] > 0) != (y[1:] > 0))[0]
+    return s[i] + (s[i + 1] - s[i]) * y[i] / (y[i] - y[i + 1])
+
+
+def warp(s, Y_, fronts, to):
+    """``Y_`` with its ``fronts`` moved to ``to`` (ends fixed, linear in between), or None
+    when the fronts would change order."""
+    knots_from = np.concatenate([[s[0]], fronts, [s[-1]]])
+    knots_to = np.concatenate([[s[0]], to, [s[-1]]])
+    if np.any(np.diff(knots_to) <= 0) or np.any(np.diff(knots_from) <= 0):
+        return None
+    return interpolate(s, Y_, np.interp(s, knots_to, knots_from))
+
+
+def blend(s, Ya, Yb, w):
+    """``(1 - w) Ya + w Yb`` in the frame of their contact fronts (module docstring).
+
+    ``w`` in [0, 1] interpolates, ``w > 1`` extrapolates (the secant predictor
+    through ``Ya`` and ``Yb``). Where the two states do not have the same
+    number of fronts (a layer touches or peels off in between), or a front
+    would pass another or an end, it is the interpolation at fixed ``s``.
+    """
+    plain = (1.0 - w) * Ya + w * Yb
+    fa, fb = contact_fronts(s, Ya), contact_fronts(s, Yb)
+    if fa.size == 0 or fa.size != fb.size:
+        return plain
+    to = (1.0 - w) * fa + w * fb
+    wa, wb = warp(s, _excess(s, Ya), fa, to), warp(s, _excess(s, Yb), fb, to)
+    if wa is None or wb is None:
+        return plain
+    return _excess(s, (1.0 - w) * wa + w * wb, inverse=True)
+
+
+def _excess(s, Y_, inverse=False):
+    """``Y_`` with ``x`` replaced by ``x + s`` (or back): constant, as every other
+    component, where the strip lies on the table, so it moves with the fronts too."""
+    E = Y_.copy()
+    E[model.X] += -s if inverse else s
+    return E
