@@ -27,7 +27,7 @@ backward, built first, from the folded state (8) backwards
     forward phase's last height. ``s_j`` is the node that touches first: start
     from the touch point of (8), take the phase's first touch and rebuild until
     they agree to the mesh (``bvp_trajectory_states``; at eta = 1e3 ... 1e6
-    on the fold mesh two builds, three at 1e5: one on adaptive steps with its
+    on the fold mesh two builds, three at 1e3 and 3e4: one on adaptive steps with its
     peel-off walked again finely, then fine around that first touch). Each build rises only until the upper
     layer has peeled off, the accepted one then on to the top. In folding
     order the edge comes down, the upper layer touches first at ``s_j`` (or at
@@ -57,6 +57,7 @@ from folding_planner import model
 from folding_planner.continuation import ContinuationStep, follow
 from folding_planner.errors import InvalidInputError, SolverError
 from folding_planner.folded_state import folded_conditions, lifting_conditions, solve_folded_state
+from folding_planner.fronts import blend
 from folding_planner.state_solver import (PointCondition, at_end, at_start, flat_state, solve_state,
                                           uniform_mesh)
 
@@ -77,6 +78,14 @@ PIN_RAMP = 0.25
 BACKWARD_STEP = 0.0025
 # ... within this (fraction of l) of the first touch's height; adaptive steps elsewhere.
 TOUCH_WINDOW = 0.06
+# Newton options of a trajectory's walks. With the predictor that moves the
+# contact fronts (``fronts.blend``) a step converges in 2-4 iterations; one
+# that has not after 6 is halved rather than iterated on to 12.
+WALK = dict(fast_iterations=6, newton_max_iter=6)
+# First rise (fraction of l) of an adaptive walk. From a state at rest (the flat
+# strip, (8)) there is no secant, the guess is the state itself, and steps of
+# 2 cm to 5 mm failed (12 Newton iterations each) before 2.5 mm was taken.
+START_STEP = 0.0025
 
 
 def fold_mesh(length, eta):
@@ -178,8 +187,8 @@ def backward_conditions(folded, j, height):
 
 def step_rules(length):
     """``follow`` options of the backward phase: adaptive steps, and steps of ``BACKWARD_STEP``."""
-    return (dict(step=0.02 * length, max_step=0.08 * length, fast_iterations=6),
-            dict(step=BACKWARD_STEP * length, max_step=BACKWARD_STEP * length, fast_iterations=6))
+    return (dict(step=START_STEP * length, max_step=0.08 * length, **WALK),
+            dict(step=BACKWARD_STEP * length, max_step=BACKWARD_STEP * length, **WALK))
 
 
 def backward_steps(folded, j, height, touch_height=None, stop=None, resume=None):
@@ -264,13 +273,41 @@ def peeled_off(state):
 
 
 def forward_states(eta, length, mesh, touchdown):
-    """Forward phase: free-hinge lifting from the flat strip until lift-off reaches ``touchdown``."""
-    flat = flat_state(length, eta, mesh)
-    steps = follow(lambda height: lifting_conditions(length, height), flat, model.Y_REST,
-                   1.2 * length, eta, name=f'forward phase eta = {eta:g}', step=0.02 * length,
-                   max_step=0.08 * length, fast_iterations=6,
-                   stop=lambda state: lift_off_point(state) <= touchdown)
-    return [step.state for step in steps]
+    """Forward phase: free-hinge lifting from the flat strip until lift-off reaches ``touchdown``.
+
+    The walk's adaptive steps (up to 8 cm) would make where the phase ends, and
+    so the backward phase's top, depend on them: its last step is bisected
+    down to ``BACKWARD_STEP``, so the phase ends at the first height (to that
+    resolution) where lift-off has reached ``touchdown``; the bisection's
+    states below it are the phase's too.
+    """
+    def conditions(height):
+        return lifting_conditions(length, height)
+
+    def reached(state):
+        return lift_off_point(state) <= touchdown
+
+    name = f'forward phase eta = {eta:g}'
+    steps = follow(conditions, flat_state(length, eta, mesh), model.Y_REST, 1.2 * length, eta,
+                   name=name, step=START_STEP * length, max_step=0.08 * length, **WALK,
+                   stop=reached)
+    *walk, top = steps
+    below = walk[-1]
+    while reached(top.state) and top.t - below.t > BACKWARD_STEP * length:
+        height = 0.5 * (below.t + top.t)
+        try:
+            middle = ContinuationStep(height, solve_state(
+                mesh, blend(mesh, below.state.Y, top.state.Y, 0.5), eta, conditions(height),
+                name=f'{name} at t = {height:.6g}', length=length,
+                max_iter=WALK['newton_max_iter']))
+        except SolverError:
+            break
+        if reached(middle.state):
+            top = middle
+        else:
+            below = middle
+            walk.append(middle)
+    return [step.state for step in walk + [top]]
 
 
 def connecting_states(start, end, j):
@@ -285,7 +322,7 @@ def connecting_states(start, end, j):
     x0, x1, height = start.x[j], end.x[j], end.y[-1]
     steps = follow(lambda tau: pinned_lift_conditions(length, j, x0 + tau * (x1 - x0), height),
                    start, 0.0, 1.0, eta, name=f'backward (a) eta = {eta:g}', step=0.1,
-                   max_step=0.25, fast_iterations=6)
+                   max_step=0.25, **WALK)
     gap = float(np.max(np.abs(steps[-1].state.Y[:model.THETA + 1] - end.Y[:model.THETA + 1])))
     if gap > 1e-6 * length:
         raise SolverError(f'eta = {eta:g}: backward (a) arrives on another branch than the '
@@ -306,8 +343,8 @@ def bvp_trajectory_states(eta_t, length):
     until they agree to the mesh (``PIN_ITERATIONS`` builds at most; the first
     on adaptive steps with its peel-off walked again finely,
     ``resolve_peel_off``, the others fine around the previous first touch: of
-    1e3, 3e3, 1e4, 3e4, 6e4, 1e5, 3e5, 1e6 the second build is accepted, at 1e5
-    the third). A build rises only until
+    1e3, 3e3, 1e4, 3e4, 6e4, 1e5, 3e5, 1e6 the second build is accepted, at 1e3
+    and 3e4 the third). A build rises only until
     the upper layer has peeled off (``peeled_off``), which is all the first
     touch needs; the accepted build then goes on to the forward phase's last
     height as one walk would.
