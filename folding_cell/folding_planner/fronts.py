@@ -59,6 +59,29 @@ def blend(s, Ya, Yb, w):
     return _excess(s, (1.0 - w) * wa + w * wb, inverse=True)
 
 
+def advance(s, Y_, dY, dp):
+    """``Y_ + dp dY`` (a tangent predictor, ``dY = dY/dp``) in the frame of the contact fronts.
+
+    Where a front ``f`` moves, the tangent has a spike: there ``dy = -y_s df``,
+    so the front moves at ``v = -dy(f) / y_s(f)``. In the frame that moves with
+    the fronts (speed ``V(s)``: ``v`` at each front, 0 at the ends, linear in
+    between) the tangent is ``dY + V Y_s``, smooth; the state is advanced
+    along it and warped to the fronts' new places ``f + v dp``.
+    """
+    plain = Y_ + dp * dY
+    fronts = contact_fronts(s, Y_)
+    if fronts.size == 0:
+        return plain
+    E = _excess(s, Y_)
+    slope = np.gradient(E, s, axis=1)
+    speed = -np.interp(fronts, s, dY[model.Y]) / np.interp(fronts, s, slope[model.Y])
+    V = np.interp(s, np.concatenate([[s[0]], fronts, [s[-1]]]), np.concatenate([[0.0], speed, [0.0]]))
+    moved = warp(s, E + dp * (dY + V * slope), fronts, fronts + dp * speed)
+    if moved is None:
+        return plain
+    return _excess(s, moved, inverse=True)
+
+
 def _excess(s, Y_, inverse=False):
     """``Y_`` with ``x`` replaced by ``x + s`` (or back): constant, as every other
     component, where the strip lies on the table, so it moves with the fronts too."""

@@ -1,13 +1,16 @@
 """Contact fronts and the interpolation that moves them (``fronts.blend``)."""
 
+import math
+
 import numpy as np
 import pytest
 
 from folding_planner import model
 from folding_planner.folded_state import lifting_conditions
 from folding_planner.continuation import follow
-from folding_planner.fronts import blend, contact_fronts
-from folding_planner.state_solver import flat_state
+from folding_planner.folded_state import folded_conditions, solve_folded_state
+from folding_planner.fronts import advance, blend, contact_fronts
+from folding_planner.state_solver import flat_state, log_eta_tangent, solve_state
 from folding_planner.trajectories import fold_mesh, lift_off_point
 
 ETA = 1e5
@@ -64,3 +67,18 @@ def test_blend_without_fronts_is_the_plain_interpolation(lifted_states):
     # a layer touching in between: the numbers of fronts differ
     np.testing.assert_allclose(blend(flat.s, flat.Y, lifted_states[0].Y, 0.5),
                                0.5 * (flat.Y + lifted_states[0].Y))
+
+
+def test_advance_along_the_tangent_in_eta_moves_the_folded_states_fronts():
+    # the folded state (8) at 1e4 has two fronts, where each layer leaves the
+    # table; continued to 1.25e4 (a warm start of the h_m(eta) sweep) they move
+    state = solve_folded_state(1e4, LENGTH)
+    assert contact_fronts(state.s, state.Y).size == 2
+    tangent = log_eta_tangent(state, folded_conditions(LENGTH))
+    target = solve_state(state.s, state.Y, 1.25e4, folded_conditions(LENGTH), length=LENGTH)
+    step = math.log(1.25)
+    plain = np.max(np.abs(state.Y + step * tangent - target.Y), axis=1)
+    moved = np.max(np.abs(advance(state.s, state.Y, tangent, step) - target.Y), axis=1)
+    # measured: y 0.18 against 0.46 mm, theta 3.9 against 13.6 mrad
+    assert moved[model.Y] < 0.6 * plain[model.Y]
+    assert moved[model.THETA] < 0.6 * plain[model.THETA]
