@@ -26,7 +26,7 @@ import numpy as np
 
 from folding_planner.errors import InvalidInputError
 
-MODEL_VERSION = 'strip-elastica-contact-1.3'
+MODEL_VERSION = 'strip-elastica-contact-1.4'
 
 CONTACT_COEFFICIENT = 1e-6
 Y_REST = math.sqrt(CONTACT_COEFFICIENT)
