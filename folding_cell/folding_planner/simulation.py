@@ -60,6 +60,10 @@ BRANCH_TOLERANCE = 5e-5
 INTERPOLATION_SHARE = 0.1
 # Samples past a limit point where a jump looks for the other branch.
 JUMP_OFFSETS = (0.5, 2.0, 6.0, 15.0)
+# Smallest step of a jump's continuation in log eta (fraction of its span): the
+# jumps that arrive never took steps below it (bvp rows 1e4 and 3e5 of the
+# map), the ones that do not spent 8 halvings of 12 Newton steps getting there.
+JUMP_MIN_STEP = 1e-2
 
 
 @dataclass
@@ -209,7 +213,8 @@ def _jump(trajectory, poses, length, eta, mesh, t_fold, last, t_end):
                 log0, log1 = math.log(eta_t), math.log(eta)
                 steps = follow(lambda _t: conditions, base, 0.0, 1.0,
                                lambda u: math.exp(log0 + u * (log1 - log0)),
-                               name=f'jump at t = {t:.4g}', step=0.25, max_step=0.5, min_step=1e-3)
+                               name=f'jump at t = {t:.4g}', step=0.25, max_step=0.5,
+                               min_step=JUMP_MIN_STEP)
                 return t, steps[-1].state
             except SolverError:
                 pass
