@@ -3,7 +3,8 @@
 A process is a one-parameter family of point conditions ``conditions(t)``
 (a gripper path, a rising gripper, a growing eta). Starting from a solved
 state at ``t0`` it steps towards ``t1``: each step predicts the next state by
-secant extrapolation of the last two, corrects it with Newton
+secant extrapolation of the last two (in the frame of their contact fronts,
+``fronts.blend``), corrects it with Newton
 (``state_solver.solve_state``) and adapts the step to the Newton effort.
 
 A step that keeps failing down to ``min_step`` is a limit point of the family
