@@ -118,15 +118,16 @@ def continue_in_eta(state, eta, max_factor=4.0, min_factor=1.01):
         if previous is None:
             if tangent is None:
                 tangent = log_eta_tangent(current, folded_conditions(length))
-            guess = interpolate(current.s, advance(current.s, current.Y, tangent, log_next - log_now),
-                                mesh)
+            advanced = advance(current.s, current.Y, tangent, log_next - log_now)
+            guess = interpolate(current.s, advanced, mesh)
         else:
             log_previous = math.log(previous.eta)
             guess = blend(mesh, previous.on_mesh(mesh), current.on_mesh(mesh),
                           (log_next - log_previous) / (log_now - log_previous))
         try:
             new = solve_state(mesh, guess, eta_next, folded_conditions(length),
-                              name=f'folded state eta = {eta_next:g}', length=length, max_iter=12)
+                              name=f'folded state eta = {eta_next:g}', length=length, max_iter=12,
+                              keep_factorization=eta_next == eta)
         except SolverError as exc:
             step *= 0.5
             if step < math.log(min_factor):

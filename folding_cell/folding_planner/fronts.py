@@ -75,7 +75,8 @@ def advance(s, Y_, dY, dp):
     E = _excess(s, Y_)
     slope = np.gradient(E, s, axis=1)
     speed = -np.interp(fronts, s, dY[model.Y]) / np.interp(fronts, s, slope[model.Y])
-    V = np.interp(s, np.concatenate([[s[0]], fronts, [s[-1]]]), np.concatenate([[0.0], speed, [0.0]]))
+    V = np.interp(s, np.concatenate([[s[0]], fronts, [s[-1]]]),
+                  np.concatenate([[0.0], speed, [0.0]]))
     moved = warp(s, E + dp * (dY + V * slope), fronts, fronts + dp * speed)
     if moved is None:
         return plain

@@ -24,7 +24,7 @@ from functools import lru_cache
 
 import numpy as np
 from scipy.linalg import LinAlgError
-from scipy.linalg.lapack import dgbsv
+from scipy.linalg.lapack import dgbtrf, dgbtrs
 
 from folding_planner import model
 from folding_planner.errors import SolverError
@@ -65,6 +65,8 @@ class StripState:
     length: float
     residual: float
     iterations: int = 0
+    # The last Newton step's banded LU, when asked for (``solve_state(keep_factorization=)``).
+    factorization: object = field(default=None, repr=False)
 
     @property
     def nodes(self):
@@ -161,7 +163,7 @@ def _band_layout(n, condition_entries):
     The collocation rows of interval i sit between nodes i and i+1, a condition
     at node j just before interval j: every row then touches at most two
     neighbouring nodes' columns, so the matrix is banded (bandwidth ~ 12) and
-    LAPACK's banded LU solves it in O(n). The storage is ``dgbsv``'s, built
+    LAPACK's banded LU solves it in O(n). The storage is ``dgbtrf``'s, built
     transposed (``A[r, c]`` at ``[c, lower + upper + r - c]``) so that its
     transpose is the Fortran-ordered array LAPACK takes without a copy. The
     ``template`` holds the constant entries (the identity blocks and the
@@ -200,22 +202,43 @@ def _condition_entries(conditions, n):
     return tuple((int(c.node % n), int(c.component)) for c in conditions)
 
 
-def newton_step(Y_, h, eta, conditions, R):
-    """Solve ``J dz = -R`` with the analytic, banded collocation Jacobian (LAPACK ``dgbsv``)."""
+@dataclass(frozen=True)
+class Factorization:
+    """LAPACK's banded LU (``dgbtrf``) of the collocation Jacobian at one iterate, under
+    the point conditions it was assembled for (``condition_entries``)."""
+    layout: _BandLayout
+    condition_entries: tuple
+    lu: np.ndarray = field(repr=False)
+    pivots: np.ndarray = field(repr=False)
+
+    def solve(self, R):
+        """``dz`` with ``J dz = -R`` (``dgbtrs``), shape (6, n)."""
+        rhs = np.empty(R.size)
+        rhs[self.layout.position] = -R
+        dz, _ = dgbtrs(self.lu, self.layout.lower, self.layout.upper, rhs, self.pivots,
+                       overwrite_b=True)
+        return dz.reshape(-1, 6).T
+
+
+def factorize(Y_, h, eta, conditions):
+    """The analytic, banded collocation Jacobian at ``Y_``, factorised (LAPACK ``dgbtrf``)."""
     n = Y_.shape[1]
-    layout = _band_layout(n, _condition_entries(conditions, n))
+    entries = _condition_entries(conditions, n)
+    layout = _band_layout(n, entries)
     J = model.jacobian_entries(Y_, eta)
     half_h = 0.5 * h
     ab = layout.template.copy()
     ab.ravel()[layout.scatter] = np.concatenate([(-half_h * J[:, :-1]).T.ravel(),
                                                  (-half_h * J[:, 1:]).T.ravel()])
-    rhs_ = np.empty(6 * n)
-    rhs_[layout.position] = -R
-    _, _, dz, info = dgbsv(layout.lower, layout.upper, ab.T, rhs_, overwrite_ab=True,
-                           overwrite_b=True)
+    lu, pivots, info = dgbtrf(ab.T, layout.lower, layout.upper, overwrite_ab=True)
     if info > 0:
         raise LinAlgError(f'zero pivot in column {info} of the collocation Jacobian')
-    return dz.reshape(-1, 6).T
+    return Factorization(layout, entries, lu, pivots)
+
+
+def newton_step(Y_, h, eta, conditions, R):
+    """Solve ``J dz = -R`` with the Jacobian at ``Y_`` (``factorize``); returns ``dz`` (6, n)."""
+    return factorize(Y_, h, eta, conditions).solve(R)
 
 
 def log_eta_tangent(state, conditions):
@@ -225,12 +248,18 @@ def log_eta_tangent(state, conditions):
     ``J dY/dp = -dR/dp`` with ``dR_i/dp = -(h_i / 2) (dF_i + dF_{i+1})``,
     ``dF = model.rhs_log_eta_derivative`` (the conditions do not depend on eta):
     one linear solve with the state's own Jacobian, the first-order predictor
-    of a continuation in eta.
+    of a continuation in eta. A state solved with ``keep_factorization`` under
+    the same conditions brings the factorisation of its last Newton step, the
+    Jacobian one correction (below the tolerance) away: then it is one
+    back-substitution instead of a factorisation.
     """
     h = np.diff(state.s)
     dF = model.rhs_log_eta_derivative(state.Y, state.eta)
     dR = -0.5 * h * (dF[:, 1:] + dF[:, :-1])
     dR = np.concatenate([dR.T.ravel(), np.zeros(len(conditions))])
+    kept = state.factorization
+    if kept is not None and kept.condition_entries == _condition_entries(conditions, state.nodes):
+        return kept.solve(dR)
     return newton_step(state.Y, h, state.eta, conditions, dR)
 
 
@@ -256,12 +285,15 @@ def _converges_within(step, previous_step, tol):
 
 
 def solve_state(s, guess, eta, conditions, name='state', length=None,
-                tol=NEWTON_TOL, max_iter=NEWTON_MAX_ITER):
+                tol=NEWTON_TOL, max_iter=NEWTON_MAX_ITER, keep_factorization=False):
     """Newton's method on the collocation equations from ``guess`` (shape (6, n)).
 
-    Returns a ``StripState``; raises ``SolverError`` (with ``state=name`` and the
-    residual reached) when Newton does not converge or the Jacobian is singular,
-    which at a limit point of a continuation is the signal that the branch ends.
+    Returns a ``StripState``, with the last step's ``Factorization`` if
+    ``keep_factorization`` (1.2 MB at 1270 nodes: for states that start
+    continuations, not for every state of a fold). Raises ``SolverError``
+    (with ``state=name`` and the residual reached) when Newton does not
+    converge or the Jacobian is singular, which at a limit point of a
+    continuation is the signal that the branch ends.
     """
     if len(conditions) != 6:
         raise ValueError(f'a state needs six point conditions, got {len(conditions)}')
@@ -275,11 +307,12 @@ def solve_state(s, guess, eta, conditions, name='state', length=None,
     step = math.inf
     for iteration in range(1, max_iter + 1):
         try:
-            dY = newton_step(Y_, h, eta, conditions, R)
+            factorization = factorize(Y_, h, eta, conditions)
         except LinAlgError as exc:
             raise SolverError(f'{name}: singular Jacobian at eta = {eta:g} ({exc}); '
                               f'residual {np.max(np.abs(R)):.2e}',
                               state=name, residual=float(np.max(np.abs(R)))) from None
+        dY = factorization.solve(R)
         if not np.all(np.isfinite(dY)):
             raise SolverError(f'{name}: singular Jacobian at eta = {eta:g}; '
                               f'residual {np.max(np.abs(R)):.2e}',
@@ -290,7 +323,8 @@ def solve_state(s, guess, eta, conditions, name='state', length=None,
             R = collocation_residual(Y_, h, eta, conditions)
             return StripState(s=s, Y=Y_, eta=float(eta),
                               length=float(s[-1] - s[0] if length is None else length),
-                              residual=float(np.max(np.abs(R))), iterations=iteration)
+                              residual=float(np.max(np.abs(R))), iterations=iteration,
+                              factorization=factorization if keep_factorization else None)
         alpha = _height_safe_step(Y_, dY)
         while True:
             trial = Y_ + alpha * dY

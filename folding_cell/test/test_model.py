@@ -1,5 +1,6 @@
 """The first-order system (eqs. 2-7), its Jacobian, validators and the flat strip."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -8,8 +9,9 @@ import pytest
 from folding_planner import model
 from folding_planner.errors import InvalidInputError
 from folding_planner.folded_state import folded_conditions, lifting_conditions, solve_folded_state
-from folding_planner.state_solver import (collocation_residual, flat_state, log_eta_tangent,
-                                          newton_step, solve_state, uniform_mesh)
+from folding_planner.state_solver import (NEWTON_TOL, collocation_residual, flat_state,
+                                          log_eta_tangent, newton_step, solve_state,
+                                          uniform_mesh)
 
 
 def test_contact_force_carries_the_weight_at_the_float_height():
@@ -50,7 +52,9 @@ def test_newton_step_solves_the_linearised_collocation_equations():
 def test_log_eta_tangent_is_the_derivative_of_the_folded_state_in_eta():
     # the tangent predictor must be dY/d(log eta) of the collocation solutions:
     # a central difference over +-0.2 % in eta on the same mesh agrees to O(delta^2)
-    # (relative to each component's size; Hx of (8) is near 0, the most sensitive)
+    # (relative to each component's size). Hx of (8) is 0 to the solver's
+    # accuracy (1e-11 here): what the difference resolves there is set by the
+    # states' accuracy, below Newton's tolerance, over 2 delta, not by Hx
     eta, length, delta = 2e4, 1.0, 0.002
     base = solve_folded_state(eta, length)
     conditions = folded_conditions(length)
@@ -58,8 +62,13 @@ def test_log_eta_tangent_is_the_derivative_of_the_folded_state_in_eta():
                 for sign in (1, -1))
     numeric = (up.Y - down.Y) / (2 * delta)
     tangent = log_eta_tangent(base, conditions)
-    scale = np.max(np.abs(numeric), axis=1, keepdims=True) + 1e-9
+    scale = np.max(np.abs(numeric), axis=1, keepdims=True) + NEWTON_TOL / (2 * delta)
     assert np.max(np.abs(tangent - numeric) / scale) < 1e-2
+    # solve_folded_state keeps its last factorisation for this; the Jacobian it
+    # factorised is one Newton correction (below the tolerance) from the state's
+    assert base.factorization is not None
+    fresh = log_eta_tangent(dataclasses.replace(base, factorization=None), conditions)
+    assert np.max(np.abs(tangent - fresh) / scale) < 1e-4
 
 
 @pytest.mark.parametrize('eta', [1e3, 1e6])
