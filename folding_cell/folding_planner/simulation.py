@@ -191,25 +191,22 @@ def _start(length, eta, mesh, poses):
     raise error
 
 
-def _jump(trajectory, poses, length, eta, mesh, t_fold, last, t_end):
+def _jump(trajectory, poses, length, eta, mesh, t_fold, last, t_end, branch=None):
     """A state past a limit point at ``t_fold``.
 
-    From the trajectory's own state nearest the pose just past the fold (a
-    ``bvp`` trajectory carries its states), continued in ``log eta`` from the
-    trajectory's material to ``eta`` at that fixed pose; else by ``_regrip``.
+    From the trajectory's own states at the pose just past the fold
+    (``branch``, ``own_branch_predictor``: a ``bvp`` trajectory carries its
+    states), solved there for its material and continued in ``log eta`` to
+    ``eta`` at that fixed pose; else by ``_regrip``.
     """
-    states = getattr(trajectory, 'states', None) or []
     eta_t = getattr(trajectory, 'eta_t', None)
     for dt in JUMP_OFFSETS:
         t = min(t_fold + dt, t_end)
         pose = np.array(pose_at(*poses, t))
         conditions = grasp_conditions(length, *pose)
-        if states and eta_t:
-            distance = [np.hypot(np.hypot(s.x[-1] - pose[0], s.y[-1] - pose[1]),
-                                 0.1 * length * (s.theta[-1] - pose[2])) for s in states]
-            near = states[int(np.argmin(distance))]
+        if branch is not None:
             try:
-                base = solve_state(mesh, near(mesh), eta_t, conditions, name='jump', length=length)
+                base = solve_state(mesh, branch(t), eta_t, conditions, name='jump', length=length)
                 log0, log1 = math.log(eta_t), math.log(eta)
                 steps = follow(lambda _t: conditions, base, 0.0, 1.0,
                                lambda u: math.exp(log0 + u * (log1 - log0)),
@@ -254,9 +251,11 @@ def simulate_fold(trajectory, eta_m):
     def conditions(tau):
         return grasp_conditions(length, *pose_at(*poses, tau))
 
-    predict, on_branch = None, None
-    if _own_material(trajectory, eta):
-        predict, on_branch = own_branch_predictor(trajectory, mesh, poses[0].size)
+    predict, on_branch, branch = None, None, None
+    if len(getattr(trajectory, 'states', None) or []) >= 2 and getattr(trajectory, 'eta_t', None):
+        branch, branch_check = own_branch_predictor(trajectory, mesh, poses[0].size)
+        if _own_material(trajectory, eta):
+            predict, on_branch = branch, branch_check
 
     touched = touch_point(state) is not None
     while not touched and t < t_end:
@@ -270,7 +269,8 @@ def simulate_fold(trajectory, eta_m):
                 raise SolverError(f'simulation of eta = {eta:g}: the strip snaps at more than '
                                   f'{MAX_JUMPS} samples (the last at {exc.t:.4g}); no d',
                                   state='simulation') from None
-            t, state = _jump(trajectory, poses, length, eta, mesh, exc.t, exc.last_state, t_end)
+            t, state = _jump(trajectory, poses, length, eta, mesh, exc.t, exc.last_state, t_end,
+                             branch)
             jumps.append(exc.t)
             ts.append(t)
             states.append(state)
