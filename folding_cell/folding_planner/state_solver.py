@@ -12,7 +12,9 @@ and closed by six *point conditions* ``Y[c](s_j) = v`` (component ``c`` at node
 one interior node (see ``trajectories``). The ``6 n`` equations are solved by a
 damped Newton method whose Jacobian is assembled analytically
 (``model.jacobian_entries``) as a banded matrix (equations ordered along the
-strip) and factorised by LAPACK's banded LU.
+strip) and factorised by LAPACK's banded LU. Once a full step is less than a
+tenth of the one before, the factorisation is reused (chord steps, one
+back-substitution each) while that lasts.
 
 A solve that does not converge raises ``SolverError`` naming the state and the
 residual reached: the caller never gets a wrong answer silently.
@@ -33,6 +35,8 @@ NEWTON_TOL = 1e-7
 NEWTON_MAX_ITER = 30
 # Relative Newton steps below this are taken to be in the quadratic regime.
 QUADRATIC_REGIME = 1e-3
+# A full Newton step this much smaller than the one before: the next reuses its factorisation.
+CHORD_CONTRACTION = 0.1
 # The contact force (7) is singular at y = 0: a Newton step may shrink the
 # height of a node by at most this factor, so no iterate ever crosses the table.
 MAX_HEIGHT_SHRINK = 0.3
@@ -249,9 +253,9 @@ def log_eta_tangent(state, conditions):
     ``dF = model.rhs_log_eta_derivative`` (the conditions do not depend on eta):
     one linear solve with the state's own Jacobian, the first-order predictor
     of a continuation in eta. A state solved with ``keep_factorization`` under
-    the same conditions brings the factorisation of its last Newton step, the
-    Jacobian one correction (below the tolerance) away: then it is one
-    back-substitution instead of a factorisation.
+    the same conditions brings the factorisation its last Newton step used,
+    the Jacobian at an iterate a few fast-contracting corrections away: then it
+    is one back-substitution instead of a factorisation.
     """
     h = np.diff(state.s)
     dF = model.rhs_log_eta_derivative(state.Y, state.eta)
@@ -273,15 +277,23 @@ def _height_safe_step(Y_, dY):
     return min(1.0, float(limit))
 
 
-def _converges_within(step, previous_step, tol):
+def _converges_within(step, previous_step, tol, chord=False):
     """Whether the iterate after this Newton step is already within ``tol``.
 
     In Newton's quadratic regime ``e_{k+1} = C e_k^2``; estimating ``C`` from
     the last two steps gives ``e_{k+1} ~ e_k^3 / e_{k-1}^2``, so the step that
     would only confirm convergence (and cost one more banded LU) is not taken.
-    Only for steps already below ``QUADRATIC_REGIME``, where the estimate holds.
+    A ``chord`` step (a reused factorisation) converges linearly,
+    ``e_{k+1} ~ theta e_k`` with ``theta = e_k / e_{k-1}``, and what is left
+    after it is ``theta e_k / (1 - theta)``. Only for steps already below
+    ``QUADRATIC_REGIME``, where the estimates hold.
     """
-    return step < QUADRATIC_REGIME and step ** 3 < tol * previous_step ** 2
+    if step >= QUADRATIC_REGIME or step >= previous_step:
+        return False
+    if chord:
+        theta = step / previous_step
+        return theta * step < tol * (1.0 - theta)
+    return step ** 3 < tol * previous_step ** 2
 
 
 def solve_state(s, guess, eta, conditions, name='state', length=None,
@@ -305,20 +317,23 @@ def solve_state(s, guess, eta, conditions, name='state', length=None,
     R = collocation_residual(Y_, h, eta, conditions)
     norm = np.linalg.norm(R)
     step = math.inf
+    factorization, chord = None, False
     for iteration in range(1, max_iter + 1):
-        try:
-            factorization = factorize(Y_, h, eta, conditions)
-        except LinAlgError as exc:
-            raise SolverError(f'{name}: singular Jacobian at eta = {eta:g} ({exc}); '
-                              f'residual {np.max(np.abs(R)):.2e}',
-                              state=name, residual=float(np.max(np.abs(R)))) from None
+        if factorization is None:
+            try:
+                factorization = factorize(Y_, h, eta, conditions)
+            except LinAlgError as exc:
+                raise SolverError(f'{name}: singular Jacobian at eta = {eta:g} ({exc}); '
+                                  f'residual {np.max(np.abs(R)):.2e}',
+                                  state=name, residual=float(np.max(np.abs(R)))) from None
+            chord = False
         dY = factorization.solve(R)
         if not np.all(np.isfinite(dY)):
             raise SolverError(f'{name}: singular Jacobian at eta = {eta:g}; '
                               f'residual {np.max(np.abs(R)):.2e}',
                               state=name, residual=float(np.max(np.abs(R))))
         previous_step, step = step, np.max(np.abs(dY) / (1.0 + np.abs(Y_)))
-        if step < tol or _converges_within(step, previous_step, tol):
+        if step < tol or _converges_within(step, previous_step, tol, chord):
             Y_ = Y_ + dY
             R = collocation_residual(Y_, h, eta, conditions)
             return StripState(s=s, Y=Y_, eta=float(eta),
@@ -334,6 +349,13 @@ def solve_state(s, guess, eta, conditions, name='state', length=None,
                 break
             alpha *= 0.5
         Y_, R, norm = trial, R_trial, norm_trial
+        # Close to the root the Jacobian hardly changes over a step: while full
+        # steps contract fast the factorisation is reused (a chord step, one
+        # back-substitution instead of a banded LU).
+        if alpha == 1.0 and step < CHORD_CONTRACTION * previous_step:
+            chord = True
+        else:
+            factorization = None
     raise SolverError(f'{name}: Newton did not converge in {max_iter} iterations at '
                       f'eta = {eta:g} (residual {np.max(np.abs(R)):.2e}, last step {step:.1e})',
                       state=name, residual=float(np.max(np.abs(R))))
