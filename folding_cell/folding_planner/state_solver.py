@@ -31,7 +31,10 @@ from scipy.linalg.lapack import dgbtrf, dgbtrs
 from folding_planner import model
 from folding_planner.errors import SolverError
 
-NEWTON_TOL = 1e-7
+# Newton's tolerance on the relative step, 1e-6: three orders below the
+# discretisation's own error (at eta = 1e5 h_m = 20 mm on the default mesh is
+# 0.02 mm off a refined one), so a further step would not change a result.
+NEWTON_TOL = 1e-6
 NEWTON_MAX_ITER = 30
 # Relative Newton steps below this are taken to be in the quadratic regime.
 QUADRATIC_REGIME = 1e-3
