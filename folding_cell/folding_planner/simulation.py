@@ -99,11 +99,15 @@ def pose_at(x, y, theta, t):
             (1 - w) * theta[i] + w * theta[i + 1])
 
 
+def _carries_states(trajectory):
+    """Whether ``trajectory`` carries its material and at least two of its states (``bvp``)."""
+    states = getattr(trajectory, 'states', None) or []
+    return len(states) >= 2 and bool(getattr(trajectory, 'eta_t', None))
+
+
 def _own_material(trajectory, eta):
     """Whether ``trajectory`` carries at least two states of the material ``eta``."""
-    states = getattr(trajectory, 'states', None) or []
-    eta_t = getattr(trajectory, 'eta_t', None)
-    return len(states) >= 2 and bool(eta_t) and abs(math.log(eta_t / eta)) <= 1e-12
+    return _carries_states(trajectory) and abs(math.log(trajectory.eta_t / eta)) <= 1e-12
 
 
 def _mesh(trajectory, length, eta):
@@ -115,7 +119,8 @@ def _mesh(trajectory, length, eta):
 
 
 def own_branch_predictor(trajectory, mesh, samples):
-    """For the trajectory's own material: its states, as a function of the sample index.
+    """A ``bvp`` trajectory's own states as a function of the sample index: the branch
+    the simulation of its own material retraces, and where a jump starts from.
 
     A ``bvp`` trajectory's samples are equally spaced along the path through its
     states' poses (``trajectories.resample_poses``), so sample ``t`` sits at the
@@ -199,15 +204,15 @@ def _jump(trajectory, poses, length, eta, mesh, t_fold, last, t_end, branch=None
     states), solved there for its material and continued in ``log eta`` to
     ``eta`` at that fixed pose; else by ``_regrip``.
     """
-    eta_t = getattr(trajectory, 'eta_t', None)
     for dt in JUMP_OFFSETS:
         t = min(t_fold + dt, t_end)
         pose = np.array(pose_at(*poses, t))
         conditions = grasp_conditions(length, *pose)
         if branch is not None:
             try:
-                base = solve_state(mesh, branch(t), eta_t, conditions, name='jump', length=length)
-                log0, log1 = math.log(eta_t), math.log(eta)
+                base = solve_state(mesh, branch(t), trajectory.eta_t, conditions, name='jump',
+                                   length=length)
+                log0, log1 = math.log(trajectory.eta_t), math.log(eta)
                 steps = follow(lambda _t: conditions, base, 0.0, 1.0,
                                lambda u: math.exp(log0 + u * (log1 - log0)),
                                name=f'jump at t = {t:.4g}', step=0.25, max_step=0.5,
@@ -252,7 +257,7 @@ def simulate_fold(trajectory, eta_m):
         return grasp_conditions(length, *pose_at(*poses, tau))
 
     predict, on_branch, branch = None, None, None
-    if len(getattr(trajectory, 'states', None) or []) >= 2 and getattr(trajectory, 'eta_t', None):
+    if _carries_states(trajectory):
         branch, branch_check = own_branch_predictor(trajectory, mesh, poses[0].size)
         if _own_material(trajectory, eta):
             predict, on_branch = branch, branch_check

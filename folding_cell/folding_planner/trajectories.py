@@ -27,9 +27,10 @@ backward, built first, from the folded state (8) backwards
     forward phase's last height. ``s_j`` is the node that touches first: start
     from the touch point of (8), take the phase's first touch and rebuild until
     they agree to the mesh (``bvp_trajectory_states``; at eta = 1e3 ... 1e6
-    on the fold mesh two builds, three at 1e3 and 3e4: one on adaptive steps with its
-    peel-off walked again finely, then fine around that first touch). Each build rises only until the upper
-    layer has peeled off, the accepted one then on to the top. In folding
+    on the fold mesh two builds, three at 1e3 and 3e4: one on adaptive steps
+    with its peel-off walked again finely, then fine around that first touch).
+    Each build rises only until the upper layer has peeled off, the accepted
+    one then on to the top. In folding
     order the edge comes down, the upper layer touches first at ``s_j`` (or at
     the node before, with ``s_j`` down too) with ``x(s_j) = s_j`` (d = 0,
     Sect. 4.1) and is laid onto the table, ending exactly in (8).
