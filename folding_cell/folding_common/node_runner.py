@@ -17,9 +17,10 @@ def run_node(node_factory, node_name, specs, argv=None, threads=None):
     """Validate the parameter files, start ``node_factory()`` and spin it.
 
     A node that ends by itself has a ``done`` future (rclpy.task.Future): the
-    spin returns when it completes. ``threads`` sizes the MultiThreadedExecutor (None: rclpy's default; a node
-    may set ``executor_threads`` from its parameters), so callbacks in
-    different callback groups, or of a reentrant group, run concurrently.
+    spin returns when it completes. ``threads`` sizes the MultiThreadedExecutor
+    (None: rclpy's default; a node may set ``executor_threads`` from its
+    parameters), so callbacks in different callback groups, or of a reentrant
+    group, run concurrently.
     """
     argv = list(sys.argv if argv is None else argv)
     try:

@@ -19,13 +19,14 @@ import numpy as np
 from folding_planner import model
 from folding_planner.state_solver import interpolate
 
-# Height whose crossings mark a front: the table height of ``trajectories.Y_TOUCH``.
-FRONT_HEIGHT = 1.5 * model.Y_REST
+# A point is on the table while its height is within this of the float height;
+# a front is where the strip crosses it.
+Y_TOUCH = 1.5 * model.Y_REST
 
 
 def contact_fronts(s, Y_):
-    """Arc lengths where ``y`` crosses ``FRONT_HEIGHT`` (linear between nodes), ascending."""
-    y = Y_[model.Y] - FRONT_HEIGHT
+    """Arc lengths where ``y`` crosses ``Y_TOUCH`` (linear between nodes), ascending."""
+    y = Y_[model.Y] - Y_TOUCH
     i = np.nonzero((y[:-1] > 0) != (y[1:] > 0))[0]
     return s[i] + (s[i + 1] - s[i]) * y[i] / (y[i] - y[i + 1])
 

@@ -33,6 +33,7 @@ finds no state, or more than ``MAX_JUMPS`` snaps, raises SolverError.
 
 import math
 from dataclasses import dataclass, field
+from functools import lru_cache
 
 import numpy as np
 
@@ -151,6 +152,9 @@ def own_branch_predictor(trajectory, mesh, samples):
         i = int(np.clip(np.searchsorted(arc, a, side='right') - 1, 0, len(states) - 2))
         return i, float(np.clip((a - arc[i]) / max(arc[i + 1] - arc[i], 1e-15), 0.0, 1.0))
 
+    # A step asks for the prediction at its t for its guess, its branch check and
+    # the next step's guess; callers only read it.
+    @lru_cache(maxsize=4)
     def predict(t):
         i, w = bracket(t)
         return blend(mesh, state_on_mesh(i), state_on_mesh(i + 1), w)

@@ -72,7 +72,8 @@ class StripState:
     length: float
     residual: float
     iterations: int = 0
-    # The last Newton step's banded LU, when asked for (``solve_state(keep_factorization=)``).
+    # The factorisation its last Newton step used, when asked for
+    # (``solve_state(keep_factorization=)``).
     factorization: object = field(default=None, repr=False)
 
     @property

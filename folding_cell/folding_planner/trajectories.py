@@ -58,7 +58,7 @@ from folding_planner import model
 from folding_planner.continuation import ContinuationStep, follow
 from folding_planner.errors import InvalidInputError, SolverError
 from folding_planner.folded_state import folded_conditions, lifting_conditions, solve_folded_state
-from folding_planner.fronts import blend
+from folding_planner.fronts import Y_TOUCH, blend
 from folding_planner.state_solver import (PointCondition, at_end, at_start, flat_state, solve_state,
                                           uniform_mesh)
 
@@ -66,8 +66,6 @@ from folding_planner.state_solver import (PointCondition, at_end, at_start, flat
 FOLD_NODES_PER_CONTACT_LENGTH = 4.0
 PHASES = ('forward', 'backward_a', 'backward_b')
 METHODS = ('bvp', 'linear', 'circular')
-# A point is on the table while its height is within this of the float height.
-Y_TOUCH = 1.5 * model.Y_REST
 DEFAULT_SAMPLES = 400
 # Resampling spaces poses along position and (scaled by this times l) angle.
 ANGLE_WEIGHT = 0.1
