@@ -4,8 +4,15 @@
 over the CDR bytes as they came off the wire) to each requested topic once the
 graph shows a publisher for it, with the type and the offered QoS the graph
 reports, and writes every message straight into the bag. Its callbacks run in
-its own callback group, so a host on a MultiThreadedExecutor can start and stop
-it from another callback (for example around one fold of an action).
+callback groups of their own, so a host on a MultiThreadedExecutor can start
+and stop it from another callback (for example around one fold of an action).
+
+One mutually exclusive group per subscription and one for the discovery timer:
+rclpy 7.1's MultiThreadedExecutor hands out every ready entity of a wait at
+once, and one that finds its group busy is put back and found ready again at
+once, so two entities sharing a group spin the executor for as long as the
+other's callback runs. With the timer in the subscriptions' group the recorder
+took a whole core at 100 Hz of /joint_states; apart, about a tenth.
 
 Subscriptions outlive a bag: the next :meth:`FoldRecorder.start` records from
 its first message instead of waiting for discovery and matching again, and
@@ -68,14 +75,13 @@ class FoldRecorder:
     """Records ``topics`` of the host node's graph into one bag per start/stop."""
 
     def __init__(self, node, topics=DEFAULT_TOPICS, chunk_size=8192, queue_depth=100,
-                 discovery_period=0.25, callback_group=None):
+                 discovery_period=0.25):
         self._node = node
         self.topics = tuple(_resolve(node, t) for t in topics)
         if not self.topics:
             raise BagError('no topics to record')
         self._chunk_size = chunk_size
         self._queue_depth = queue_depth
-        self._group = callback_group or MutuallyExclusiveCallbackGroup()
         self._lock = threading.Lock()
         self._writer = None
         self._subscriptions = {}
@@ -83,7 +89,7 @@ class FoldRecorder:
         # The timer is never cancelled from outside its callback: rclpy 7.1
         # fails the executor's task of a timer cancelled while it is ready.
         self._timer = node.create_timer(discovery_period, self._discover,
-                                        callback_group=self._group)
+                                        callback_group=MutuallyExclusiveCallbackGroup())
 
     @property
     def subscribed_topics(self):
@@ -100,8 +106,11 @@ class FoldRecorder:
         self._discover()
 
     def stop(self):
-        """Close the bag; returns its summary (None when not recording)."""
+        """Write what the subscriptions still hold, close the bag and return its
+        summary (None when not recording)."""
         with self._lock:
+            for topic in self._channels:
+                self._take_pending(topic)
             writer, self._writer = self._writer, None
             self._channels = {}
             return writer.close() if writer is not None else None
@@ -134,14 +143,37 @@ class FoldRecorder:
         if topic not in self._subscriptions:
             self._subscriptions[topic] = self._node.create_subscription(
                 message_class(type_name), topic, functools.partial(self._on_message, topic),
-                subscription_profile(offered, self._queue_depth), callback_group=self._group,
+                subscription_profile(offered, self._queue_depth),
+                callback_group=MutuallyExclusiveCallbackGroup(),
                 raw=True)
 
     def _on_message(self, topic, data, info):
+        with self._lock:
+            if topic in self._channels:
+                self._write(topic, data, info)
+                self._take_pending(topic)
+
+    def _take_pending(self, topic):
+        """Write every message the subscription of ``topic`` holds.
+
+        rclpy's executor takes one message per wake-up: at 1 kHz the recorder
+        kept 3330 of 6000 messages that way, and all of them taking the queue
+        empty at each wake-up. At stop it writes what arrived before the stop
+        instead of leaving it in the queue. It is safe in a callback because
+        the subscription's mutually exclusive group keeps the executor from
+        taking from it meanwhile.
+        """
+        subscription = self._subscriptions[topic]
+        while True:
+            with subscription.handle:
+                taken = subscription.handle.take_message(subscription.msg_type, True)
+            if taken is None:
+                return
+            self._write(topic, *taken)
+
+    def _write(self, topic, data, info):
         # The middleware's reception time does not include executor latency,
         # which keeps replay timing close to what the publishers did.
         received = info.get('received_timestamp') or self._node.get_clock().now().nanoseconds
-        with self._lock:
-            channel = self._channels.get(topic)
-            if channel is not None:
-                self._writer.write(channel, data, received, info.get('source_timestamp') or 0)
+        self._writer.write(self._channels[topic], data, received,
+                           info.get('source_timestamp') or 0)

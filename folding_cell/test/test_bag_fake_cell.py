@@ -62,6 +62,22 @@ def spin_for(node, seconds):
     spin_until(node, lambda: False, timeout=seconds)
 
 
+def swept(states, start):
+    """Whether the last joint state has the moved joints at the end of the sweep."""
+    if not states:
+        return False
+    now = dict(zip(states[-1].name, states[-1].position))
+    return all(now[joint] - start[joint] >= SWEEP - 1e-9 for joint in MOVED)
+
+
+def spin_until_swept(node, states):
+    """Spin until the cell has finished the sweep, and a little longer so that the
+    bag holds it at rest at the end; waiting by the clock failed on a loaded machine."""
+    start = dict(zip(states[-1].name, states[-1].position))
+    assert spin_until(node, lambda: swept(states, start)), 'the fake cell did not finish the sweep'
+    spin_for(node, 0.5)
+
+
 def recorder_subscribed(node, topic):
     return any(info.node_name == 'fold_recorder'
                for info in node.get_subscriptions_info_by_topic(topic))
@@ -136,7 +152,7 @@ def test_replayed_trajectory_reproduces_joint_states(probe, tmp_path):
         # (on a loaded machine its first joint state was once recorded mid-motion).
         assert spin_until(probe, lambda: recorded(fold_path, '/joint_states') > 0)
         command.publish(trajectory_from(states[-1]))
-        spin_for(probe, MOTION_S + 1.0)
+        spin_until_swept(probe, states)
         stop(recorder)
     finally:
         shut(cell)
@@ -154,7 +170,7 @@ def test_replayed_trajectory_reproduces_joint_states(probe, tmp_path):
                      '--wait-for-subscribers', '30')
         _, err = player.communicate(timeout=PROCESS_TIMEOUT)
         assert player.returncode == 0, err
-        spin_for(probe, MOTION_S + 1.0)
+        spin_until_swept(probe, states)
         stop(recorder)
     finally:
         shut(fresh_cell)

@@ -29,10 +29,10 @@ import sys, time
 import rclpy
 from rclpy.duration import Duration
 from sensor_msgs.msg import JointState
-count, period = int(sys.argv[1]), float(sys.argv[2])
+count, period, depth = int(sys.argv[1]), float(sys.argv[2]), int(sys.argv[3])
 rclpy.init()
 node = rclpy.create_node('joint_state_source')
-pub = node.create_publisher(JointState, '/joint_states', 10)
+pub = node.create_publisher(JointState, '/joint_states', depth)
 while pub.get_subscription_count() == 0:
     time.sleep(0.01)
 due = time.monotonic()
@@ -78,8 +78,8 @@ def cli(*args):
     return spawn([sys.executable, '-m', 'folding_cli', *args])
 
 
-def source(count, period=PERIOD):
-    return spawn([sys.executable, '-c', SOURCE, str(count), str(period)])
+def source(count, period=PERIOD, depth=10):
+    return spawn([sys.executable, '-c', SOURCE, str(count), str(period), str(depth)])
 
 
 def stop(process):
@@ -119,6 +119,27 @@ def test_recorder_process_writes_every_message_with_its_qos(recorded):
     assert recorded.topics['/joint_states'].type_hash.startswith('RIHS01_')
     log_times = np.array([m.log_time for m in recorded.messages])
     assert np.all(np.diff(log_times) > 0)
+
+
+def test_stop_right_after_a_burst_loses_nothing(tmp_path):
+    """A burst the recorder's subscription has acknowledged is in the bag even when
+    the recorder is stopped at once, long before rclpy's executor, at one message
+    per wake-up, could have handed it over message by message."""
+    from folding_cli.bringup import node_executable
+    from folding_recorder.config import config_path
+
+    burst = 1000
+    path = tmp_path / 'burst.mcap'
+    recorder = spawn([node_executable('fold_recorder'), '--ros-args', '--params-file',
+                      config_path(), '-p', f'output:={path}', '-p', 'topics:=[/joint_states]',
+                      '-p', f'queue_depth:={burst}'])
+    # Unpaced, from a publisher history that keeps every sample until the
+    # recorder's queue has acknowledged it.
+    publisher = source(burst, period=0.0, depth=burst)
+    publisher.communicate(timeout=PROCESS_TIMEOUT)
+    assert publisher.returncode == 0
+    stop(recorder)
+    assert positions(read_bag(path)) == [float(k) for k in range(burst)]
 
 
 def test_replay_reproduces_bytes_and_schedule(recorded, tmp_path):
