@@ -11,6 +11,7 @@ import signal
 import subprocess
 import sys
 import threading
+import time
 
 import numpy as np
 import pytest
@@ -46,6 +47,7 @@ while k != count:
     due += period
     time.sleep(max(0.0, due - time.monotonic()))
 pub.wait_for_all_acked(Duration(seconds=10))
+print('acknowledged', flush=True)
 '''
 
 # The source, the recorders and the player exit on their own once done; this
@@ -121,25 +123,44 @@ def test_recorder_process_writes_every_message_with_its_qos(recorded):
     assert np.all(np.diff(log_times) > 0)
 
 
-def test_stop_right_after_a_burst_loses_nothing(tmp_path):
-    """A burst the recorder's subscription has acknowledged is in the bag even when
-    the recorder is stopped at once, long before rclpy's executor, at one message
-    per wake-up, could have handed it over message by message."""
-    from folding_cli.bringup import node_executable
-    from folding_recorder.config import config_path
+def test_stop_writes_what_the_queue_still_holds(tmp_path):
+    """Messages the recorder's subscription has acknowledged but no executor has
+    taken yet are in the bag: nothing that reached the recorder before its stop
+    is lost. The host node stops spinning once subscribed, so at stop its
+    queue holds (nearly) the whole burst."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
 
-    burst = 1000
-    path = tmp_path / 'burst.mcap'
-    recorder = spawn([node_executable('fold_recorder'), '--ros-args', '--params-file',
-                      config_path(), '-p', f'output:={path}', '-p', 'topics:=[/joint_states]',
-                      '-p', f'queue_depth:={burst}'])
-    # Unpaced, from a publisher history that keeps every sample until the
-    # recorder's queue has acknowledged it.
-    publisher = source(burst, period=0.0, depth=burst)
-    publisher.communicate(timeout=PROCESS_TIMEOUT)
-    assert publisher.returncode == 0
-    stop(recorder)
-    assert positions(read_bag(path)) == [float(k) for k in range(burst)]
+    from folding_recorder.recorder import FoldRecorder
+
+    burst = 500
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node('fold_recorder', context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    try:
+        recorder = FoldRecorder(node, ['/joint_states'], queue_depth=burst)
+        # A publisher history that keeps every sample until acknowledged.
+        publisher = source(burst, period=0.0, depth=burst)
+        recorder.start(str(tmp_path / 'queued.mcap'))
+        deadline = time.monotonic() + PROCESS_TIMEOUT
+        while not recorder.subscribed_topics:
+            assert time.monotonic() < deadline, 'no publisher of /joint_states appeared'
+            executor.spin_once(timeout_sec=0.05)
+        for line in publisher.stdout:
+            if line.startswith('acknowledged'):
+                break
+        summary = recorder.stop()
+        publisher.communicate(timeout=PROCESS_TIMEOUT)
+        assert publisher.returncode == 0
+        recorder.destroy()
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.shutdown(context=context)
+    assert summary.message_count == burst
+    assert positions(read_bag(summary.path)) == [float(k) for k in range(burst)]
 
 
 def test_replay_reproduces_bytes_and_schedule(recorded, tmp_path):
