@@ -8,11 +8,15 @@ the arms where they are) and returns the result as a dict in SI units.
 import math
 import sys
 import time
+import uuid
 
 import yaml
 
 from folding_common.paths import config_path
 from folding_planner.errors import FoldingCellError
+
+
+ACTION = '/folding_executor/execute_fold'
 
 
 class FoldClientError(FoldingCellError):
@@ -47,12 +51,10 @@ def send_fold(strip, eta_t=0.0, h_m=0.0, method='', server_timeout=10.0, progres
     node = rclpy.create_node('fold_client')
     bar = _ProgressBar(progress)
     try:
-        client = ActionClient(node, ExecuteFold, '/folding_executor/execute_fold')
+        client = ActionClient(node, ExecuteFold, ACTION)
         if not client.wait_for_server(timeout_sec=server_timeout):
-            raise FoldClientError('no /folding_executor/execute_fold server; '
-                                  'is the cell up (./folding-cell bringup)?')
-        sent = client.send_goal_async(goal, feedback_callback=lambda fb: bar.update(fb.feedback))
-        handle = _spin_until(node, sent, server_timeout, 'goal acceptance')
+            raise FoldClientError(f'no {ACTION} server; is the cell up (./folding-cell bringup)?')
+        handle = send_goal(node, client, goal, lambda fb: bar.update(fb.feedback), server_timeout)
         if not handle.accepted:
             raise FoldClientError('the executor rejected the fold goal (another fold running?)')
         try:
@@ -66,6 +68,49 @@ def send_fold(strip, eta_t=0.0, h_m=0.0, method='', server_timeout=10.0, progres
         bar.close()
         node.destroy_node()
         rclpy.try_shutdown()
+
+
+def send_goal(node, client, goal, feedback_callback=None, timeout=10.0, response_wait=2.0):
+    """The goal handle of ``goal`` sent by ``client``, an ActionClient of ``ACTION``.
+
+    rmw_fastrtps drops a service response when the server has not matched the
+    client's response reader within 100 ms ("client will not receive
+    response", ros2/rmw_fastrtps#706): a goal sent right after discovery on a
+    loaded machine is accepted and runs, but its acceptance never arrives.
+    Without one after ``response_wait`` the goal is looked for, by its id, in
+    the server's goal statuses; found there, it was accepted, and its handle
+    is made from its status. Raises FoldClientError after ``timeout``.
+    """
+    import rclpy
+    from action_msgs.msg import GoalStatusArray
+    from rclpy.action.client import ClientGoalHandle
+    from rclpy.qos import qos_profile_action_status_default
+    from unique_identifier_msgs.msg import UUID
+
+    from folding_interfaces.action import ExecuteFold
+
+    goal_id = UUID(uuid=list(uuid.uuid4().bytes))
+    sent = client.send_goal_async(goal, feedback_callback=feedback_callback, goal_uuid=goal_id)
+    statuses, watch = [], None
+    start = time.monotonic()
+    try:
+        while not sent.done():
+            waited = time.monotonic() - start
+            if waited > timeout:
+                raise FoldClientError(f'timed out after {timeout:g} s waiting for goal acceptance')
+            if watch is None and waited > response_wait:
+                watch = node.create_subscription(GoalStatusArray, f'{ACTION}/_action/status',
+                                                 statuses.append, qos_profile_action_status_default)
+            for status in (s for message in statuses for s in message.status_list):
+                if bytes(status.goal_info.goal_id.uuid) == bytes(goal_id.uuid):
+                    accepted = ExecuteFold.Impl.SendGoalService.Response(
+                        accepted=True, stamp=status.goal_info.stamp)
+                    return ClientGoalHandle(client, goal_id, accepted)
+            rclpy.spin_once(node, timeout_sec=0.1)
+        return sent.result()
+    finally:
+        if watch is not None:
+            node.destroy_subscription(watch)
 
 
 def wait_for_result(node, handle, timeout=None, grace=2.0):

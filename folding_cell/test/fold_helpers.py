@@ -74,9 +74,9 @@ class FoldProbe:
             if phases is not None and (not phases or phases[-1] != message.feedback.phase):
                 phases.append(message.feedback.phase)
 
-        sent = self.client.send_goal_async(goal, feedback_callback=on_feedback)
-        spin_until(self.node, sent.done, 30, 'goal response')
-        return sent.result()
+        from folding_cli.fold_client import send_goal
+
+        return send_goal(self.node, self.client, goal, on_feedback, timeout=30.0)
 
     def result(self, handle, timeout=120):
         """``(status, result)`` of an accepted goal (the operator client's wait)."""

@@ -7,6 +7,7 @@ import time
 import numpy as np
 import pytest
 
+from folding_cli.fold_client import send_goal
 from ros_helpers import start_nodes
 
 pytestmark = pytest.mark.ros
@@ -73,9 +74,7 @@ def send(probe, goal, cancel_in_phase=None):
         if not phases or phases[-1] != message.feedback.phase:
             phases.append(message.feedback.phase)
 
-    sent = client.send_goal_async(goal, feedback_callback=on_feedback)
-    spin_until(node, sent.done, 30)
-    handle = sent.result()
+    handle = send_goal(node, client, goal, on_feedback, timeout=30.0)
     assert handle.accepted
     if cancel_in_phase is not None:
         spin_until(node, lambda: cancel_in_phase in phases, 120)
