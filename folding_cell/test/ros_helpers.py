@@ -1,17 +1,30 @@
 """Helpers for tests that talk to the cell's nodes over real DDS."""
 
+import time
+
 import rclpy
 
 from folding_cli.bringup import CellProcesses
 
 
-def call(node, client, request, timeout=60.0):
-    """Call a service from the test's own node and wait for the answer."""
-    future = client.call_async(request)
-    rclpy.spin_until_future_complete(node, future, timeout_sec=timeout)
-    if not future.done():
-        raise TimeoutError(f'no answer from {client.srv_name} within {timeout} s')
-    return future.result()
+def call(node, client, request, timeout=60.0, resend_after=10.0):
+    """Call a service from the test's own node and wait for the answer.
+
+    rmw_fastrtps drops a response that the server sends before it has matched
+    this client's response reader (ros2/rmw_fastrtps#706), which can happen
+    to a fast service called right after discovery. The cell's services
+    answer as pure functions of the request, so a call without an answer
+    after ``resend_after`` is made again.
+    """
+    deadline = time.monotonic() + timeout
+    while True:
+        future = client.call_async(request)
+        left = deadline - time.monotonic()
+        rclpy.spin_until_future_complete(node, future, timeout_sec=min(resend_after, left))
+        if future.done():
+            return future.result()
+        if time.monotonic() >= deadline:
+            raise TimeoutError(f'no answer from {client.srv_name} within {timeout} s')
 
 
 def start_nodes(*names, overrides=None):
