@@ -91,21 +91,24 @@ def send_goal(node, client, goal, feedback_callback=None, timeout=10.0, response
 
     goal_id = UUID(uuid=list(uuid.uuid4().bytes))
     sent = client.send_goal_async(goal, feedback_callback=feedback_callback, goal_uuid=goal_id)
-    statuses, watch = [], None
+    accepted, watch = [], None
+
+    def look_for_goal(message):
+        accepted.extend(ExecuteFold.Impl.SendGoalService.Response(
+            accepted=True, stamp=status.goal_info.stamp) for status in message.status_list
+            if bytes(status.goal_info.goal_id.uuid) == bytes(goal_id.uuid))
+
     start = time.monotonic()
     try:
         while not sent.done():
+            if accepted:
+                return ClientGoalHandle(client, goal_id, accepted[0])
             waited = time.monotonic() - start
             if waited > timeout:
                 raise FoldClientError(f'timed out after {timeout:g} s waiting for goal acceptance')
             if watch is None and waited > response_wait:
                 watch = node.create_subscription(GoalStatusArray, f'{ACTION}/_action/status',
-                                                 statuses.append, qos_profile_action_status_default)
-            for status in (s for message in statuses for s in message.status_list):
-                if bytes(status.goal_info.goal_id.uuid) == bytes(goal_id.uuid):
-                    accepted = ExecuteFold.Impl.SendGoalService.Response(
-                        accepted=True, stamp=status.goal_info.stamp)
-                    return ClientGoalHandle(client, goal_id, accepted)
+                                                 look_for_goal, qos_profile_action_status_default)
             rclpy.spin_once(node, timeout_sec=0.1)
         return sent.result()
     finally:

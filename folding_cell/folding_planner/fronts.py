@@ -49,15 +49,13 @@ def blend(s, Ya, Yb, w):
     number of fronts (a layer touches or peels off in between), or a front
     would pass another or an end, it is the interpolation at fixed ``s``.
     """
-    plain = (1.0 - w) * Ya + w * Yb
     fa, fb = contact_fronts(s, Ya), contact_fronts(s, Yb)
-    if fa.size == 0 or fa.size != fb.size:
-        return plain
-    to = (1.0 - w) * fa + w * fb
-    wa, wb = warp(s, _excess(s, Ya), fa, to), warp(s, _excess(s, Yb), fb, to)
-    if wa is None or wb is None:
-        return plain
-    return _excess(s, (1.0 - w) * wa + w * wb, inverse=True)
+    if fa.size and fa.size == fb.size:
+        to = (1.0 - w) * fa + w * fb
+        wa, wb = warp(s, _excess(s, Ya), fa, to), warp(s, _excess(s, Yb), fb, to)
+        if wa is not None and wb is not None:
+            return _excess(s, (1.0 - w) * wa + w * wb, inverse=True)
+    return (1.0 - w) * Ya + w * Yb
 
 
 def advance(s, Y_, dY, dp):
@@ -69,19 +67,17 @@ def advance(s, Y_, dY, dp):
     between) the tangent is ``dY + V Y_s``, smooth; the state is advanced
     along it and warped to the fronts' new places ``f + v dp``.
     """
-    plain = Y_ + dp * dY
     fronts = contact_fronts(s, Y_)
-    if fronts.size == 0:
-        return plain
-    E = _excess(s, Y_)
-    slope = np.gradient(E, s, axis=1)
-    speed = -np.interp(fronts, s, dY[model.Y]) / np.interp(fronts, s, slope[model.Y])
-    V = np.interp(s, np.concatenate([[s[0]], fronts, [s[-1]]]),
-                  np.concatenate([[0.0], speed, [0.0]]))
-    moved = warp(s, E + dp * (dY + V * slope), fronts, fronts + dp * speed)
-    if moved is None:
-        return plain
-    return _excess(s, moved, inverse=True)
+    if fronts.size:
+        E = _excess(s, Y_)
+        slope = np.gradient(E, s, axis=1)
+        speed = -np.interp(fronts, s, dY[model.Y]) / np.interp(fronts, s, slope[model.Y])
+        V = np.interp(s, np.concatenate([[s[0]], fronts, [s[-1]]]),
+                      np.concatenate([[0.0], speed, [0.0]]))
+        moved = warp(s, E + dp * (dY + V * slope), fronts, fronts + dp * speed)
+        if moved is not None:
+            return _excess(s, moved, inverse=True)
+    return Y_ + dp * dY
 
 
 def _excess(s, Y_, inverse=False):

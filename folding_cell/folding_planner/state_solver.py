@@ -300,6 +300,13 @@ def _converges_within(step, previous_step, tol, chord=False):
     return step ** 3 < tol * previous_step ** 2
 
 
+def _singular(name, eta, R, detail=''):
+    """The SolverError of a singular collocation Jacobian at residual ``R``."""
+    residual = float(np.max(np.abs(R)))
+    return SolverError(f'{name}: singular Jacobian at eta = {eta:g}{detail}; '
+                       f'residual {residual:.2e}', state=name, residual=residual)
+
+
 def solve_state(s, guess, eta, conditions, name='state', length=None,
                 tol=NEWTON_TOL, max_iter=NEWTON_MAX_ITER, keep_factorization=False):
     """Newton's method on the collocation equations from ``guess`` (shape (6, n)).
@@ -321,21 +328,17 @@ def solve_state(s, guess, eta, conditions, name='state', length=None,
     R = collocation_residual(Y_, h, eta, conditions)
     norm = np.linalg.norm(R)
     step = math.inf
-    factorization, chord = None, False
+    factorization = None
     for iteration in range(1, max_iter + 1):
-        if factorization is None:
+        chord = factorization is not None
+        if not chord:
             try:
                 factorization = factorize(Y_, h, eta, conditions)
             except LinAlgError as exc:
-                raise SolverError(f'{name}: singular Jacobian at eta = {eta:g} ({exc}); '
-                                  f'residual {np.max(np.abs(R)):.2e}',
-                                  state=name, residual=float(np.max(np.abs(R)))) from None
-            chord = False
+                raise _singular(name, eta, R, f' ({exc})') from None
         dY = factorization.solve(R)
         if not np.all(np.isfinite(dY)):
-            raise SolverError(f'{name}: singular Jacobian at eta = {eta:g}; '
-                              f'residual {np.max(np.abs(R)):.2e}',
-                              state=name, residual=float(np.max(np.abs(R))))
+            raise _singular(name, eta, R)
         previous_step, step = step, np.max(np.abs(dY) / (1.0 + np.abs(Y_)))
         if step < tol or _converges_within(step, previous_step, tol, chord):
             Y_ = Y_ + dY
@@ -356,9 +359,7 @@ def solve_state(s, guess, eta, conditions, name='state', length=None,
         # Close to the root the Jacobian hardly changes over a step: while full
         # steps contract fast the factorisation is reused (a chord step, one
         # back-substitution instead of a banded LU).
-        if alpha == 1.0 and step < CHORD_CONTRACTION * previous_step:
-            chord = True
-        else:
+        if alpha < 1.0 or step >= CHORD_CONTRACTION * previous_step:
             factorization = None
     raise SolverError(f'{name}: Newton did not converge in {max_iter} iterations at '
                       f'eta = {eta:g} (residual {np.max(np.abs(R)):.2e}, last step {step:.1e})',
