@@ -1,12 +1,13 @@
 folding_executor:
   ros__parameters:
-    joint_state_timeout: 1.0   # [s] abort a fold when /joint_states is older
+    joint_state_timeout: 1.0   # [s] abort a fold when /joint_states is silent this long while watched
     cell_config: ''            # cell YAML (model, limits, placement); empty: config/cell.yaml
     service_timeout: 300.0     # [s] longest wait for the estimator or the planner
     execution_margin: 5.0      # [s] abort when the controller is not done this long after plan
     monitor_rate: 20.0         # [Hz] feedback and checks during the motion
     outcome_timeout: 120.0     # [s] wait after the motion for the hardware's fold outcome; 0: none
-    service_wait: 2.0          # [s] a fold fails when the estimator or planner is not found in this time
+    service_wait: 10.0         # [s] a fold fails when the estimator or planner is not found in this time
+    result_keep: 60.0          # [s] a finished fold's result is kept this long for its client
     path_tolerance: 0.05       # [rad] abort when a measured joint is this far from the plan at the same time
     record_bags: false         # record every fold in one MCAP bag (topics of config/recorder.yaml)
     bag_dir: ''                # where the bags go; empty: ~/.local/share/folding_cell/bags

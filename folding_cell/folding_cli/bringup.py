@@ -7,6 +7,7 @@ cleanly), SIGTERM after a grace period, SIGKILL as the last resort. Nothing is
 left running.
 """
 
+import collections
 import os
 import signal
 import subprocess
@@ -15,6 +16,9 @@ import time
 from dataclasses import dataclass, field
 
 from folding_common.paths import config_dir
+
+# [s] How long the stop waits for the nodes to end after SIGINT before it sends SIGTERM.
+STOP_GRACE = 10.0
 
 NODE_CONFIG = {
     'folding_planner': 'planner.yaml',
@@ -41,27 +45,47 @@ def node_command(name, config=None, overrides=()):
 
 @dataclass
 class CellProcesses:
-    """The processes of a running cell."""
+    """The processes of a running cell.
+
+    The nodes' output (stdout and stderr) goes to ``stdout`` (None: this process's
+    own), or, with ``log_dir``, each node's to ``<log_dir>/<node>.log``, kept after
+    the stop (:meth:`log_tail`).
+    """
 
     nodes: tuple = tuple(NODE_CONFIG)
     config: str = None
     overrides: dict = field(default_factory=dict)
     processes: dict = field(default_factory=dict)
     stdout: object = None
+    log_dir: str = None
 
     def start(self):
         for name in self.nodes:
-            self.processes[name] = subprocess.Popen(
-                node_command(name, self.config, self.overrides.get(name, ())),
-                start_new_session=True, stdout=self.stdout, stderr=subprocess.STDOUT
-                if self.stdout is not None else None)
+            command = node_command(name, self.config, self.overrides.get(name, ()))
+            if self.log_dir is None:
+                self.processes[name] = subprocess.Popen(
+                    command, start_new_session=True, stdout=self.stdout,
+                    stderr=subprocess.STDOUT if self.stdout is not None else None)
+                continue
+            with open(self.log_path(name), 'wb') as log:
+                self.processes[name] = subprocess.Popen(
+                    command, start_new_session=True, stdout=log, stderr=subprocess.STDOUT)
         return self
+
+    def log_path(self, name):
+        """Where node ``name`` writes its output (``log_dir`` given)."""
+        return os.path.join(self.log_dir, f'{name}.log')
+
+    def log_tail(self, name, lines=40):
+        """The last ``lines`` lines node ``name`` wrote (``log_dir`` given)."""
+        with open(self.log_path(name), encoding='utf-8', errors='replace') as log:
+            return ''.join(collections.deque(log, maxlen=lines))
 
     def exited(self):
         """Nodes that have stopped, with their exit codes."""
         return {name: p.returncode for name, p in self.processes.items() if p.poll() is not None}
 
-    def stop(self, grace=10.0):
+    def stop(self, grace=STOP_GRACE):
         """Stop every node; return their exit codes."""
         for sig, wait in ((signal.SIGINT, grace), (signal.SIGTERM, 3.0), (signal.SIGKILL, 3.0)):
             running = [p for p in self.processes.values() if p.poll() is None]

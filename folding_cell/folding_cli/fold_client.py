@@ -9,6 +9,7 @@ import math
 import sys
 import time
 import uuid
+import weakref
 
 import yaml
 
@@ -91,7 +92,11 @@ def send_goal(node, client, goal, feedback_callback=None, timeout=10.0, response
     loaded machine is accepted and runs, but its acceptance never arrives.
     Without one after ``response_wait`` the goal is looked for, by its id, in
     the server's goal statuses; found there, it was accepted, and its handle
-    is made from its status. Raises FoldClientError after ``timeout``.
+    is made from its status and registered with ``client`` as rclpy registers
+    the handle of an acceptance (its private ``_goal_handles``), so that the
+    goal's later statuses reach it; the lost request is dropped, a late
+    acceptance is then ignored. Unregistered, the handle's status stayed 0
+    (unknown) for the whole fold. Raises FoldClientError after ``timeout``.
     """
     import rclpy
     from action_msgs.msg import GoalStatusArray
@@ -114,7 +119,10 @@ def send_goal(node, client, goal, feedback_callback=None, timeout=10.0, response
     try:
         while not sent.done():
             if accepted:
-                return ClientGoalHandle(client, goal_id, accepted[0])
+                handle = ClientGoalHandle(client, goal_id, accepted[0])
+                client._remove_pending_goal_request(sent)
+                client._goal_handles[bytes(goal_id.uuid)] = weakref.ref(handle)
+                return handle
             waited = time.monotonic() - start
             if waited > timeout:
                 raise FoldClientError(f'timed out after {timeout:g} s waiting for goal acceptance')
@@ -243,7 +251,7 @@ def twin_lines(twin):
              f'            along the planned path {d(twin["planned"])}; executed minus planned: '
              f'{mm(twin["difference_m"])}']
     if 'simulate' in twin:
-        lines.append(f'            ./folding-cell simulate of the plan (its states at a snap) '
+        lines.append(f'            ./folding-cell simulate of the plan (with its states) '
                      f'{d(twin["simulate"])}; planned path minus simulate: '
                      f'{mm(twin["planned_minus_simulate_m"])}')
     sensitivity = twin.get('sensitivity')

@@ -1,16 +1,102 @@
 """Run one node of the cell: parameters checked first, clean stop on signals.
 
-SIGINT and SIGTERM shut the rclpy context down (rclpy's own signal handlers);
-the executor then returns (or, in a known race, raises while the context goes
-away) and the node is destroyed, so stopping a node prints no traceback and
-leaves no thread behind.
+Stop: SIGINT and SIGTERM raise KeyboardInterrupt in the main thread
+(:class:`StopSignals`), the executor returns, the node is destroyed, so
+stopping a node prints no traceback and leaves no thread behind. rclpy's own
+handlers, installed over these by ``rclpy.init``, call them, then wake the
+executor (a guard condition) and only then shut the context down. That order
+is why the exception is needed: an executor woken before the shutdown finds
+the context valid and waits again, with no timeout, and a node that nothing
+else wakes (the planner: no timer, no subscription) never stops. Python raises
+KeyboardInterrupt on SIGINT only when the process did not start with SIGINT
+ignored, and a non-interactive shell starts its background jobs so (POSIX),
+and everything they start: a CI run's nodes. Measured there (planner started
+with SIGINT ignored, idle, stopped as ``CellProcesses.stop`` does): 6 of 60
+were still spinning 10 s after SIGINT, the main thread in ``rcl_wait``; SIGTERM
+then ended 5 and left one deadlocked in its interpreter's exit (-9 after
+SIGKILL; ``folding_planner.node``). With StopSignals: 0 of 60.
+
+Once the stop has begun a further signal raises nothing, so ``destroy_node``
+runs to its end; the interpreter's exit then joins the executor's threads and
+a process pool's manager thread, so ``destroy_node`` must end the work they
+wait for rather than wait for it (``folding_planner.node``: its running plans).
+
+Memory: glibc's malloc keeps what a fold frees for the next one, but two of its
+defaults let that free space grow instead of being reused. Each thread that
+allocates gets an arena of its own (up to 8 per core), and a fold runs in
+whichever of the executor's threads takes it, so every arena grows to a fold's
+peak in turn; and its mmap threshold rises to the size of any block it has
+freed (up to 32 MiB), after which a fold's large buffers (a trajectory's CDR,
+numpy arrays) come from the heaps too and leave holes. Measured (mallinfo2,
+executor): with the defaults the space malloc kept free grew from 3.3 to 7.4 MiB
+over 20 folds while its blocks in use grew 0.5 MiB; with two arenas shared by
+all threads and a fixed threshold (:func:`configure_malloc`) its heap grew
+1.3 MiB over 55 folds. What RSS still gains comes in steps of Python's own
+allocator (1 MiB arenas that a fold's transient objects once needed), not from
+objects kept: ``./folding-cell soak``.
+
+The arena limit only holds for arenas made after it is set: a thread's first
+malloc makes one, and numpy's and scipy's OpenBLAS start their threads when
+imported. Set in ``run_node`` (after the node module's imports), it left the
+executor with three arenas, not two (malloc_info: importing
+``folding_executor.node`` starts four threads and makes two arenas). So this
+module sets it when imported, and every node module imports it first.
+
+Two arenas, not one: with the main arena alone the executor's RSS rose by 0.6,
+6.3 and 8.0 MiB from fold 5 in three soaks of the same goals (``./folding-cell
+soak``, 40, 40 and 100 folds), by 1.6 MiB with two (40 folds).
 """
 
+import ctypes
+import signal
 import sys
 
 from folding_common.errors import FoldingCellError
 from folding_common.params import (
     ParameterFileError, params_file_from_args, validate_overrides, validate_params_file)
+
+
+# glibc malloc.h: mallopt's parameters.
+M_MMAP_THRESHOLD = -3
+M_ARENA_MAX = -8
+MALLOC_ARENAS = 2
+# [bytes] Blocks from this size on are mapped and unmapped on their own (setting it
+# also stops glibc raising it); 64 KiB: what the measurement above used.
+MMAP_THRESHOLD = 64 * 1024
+
+
+def configure_malloc(arenas=MALLOC_ARENAS, mmap_threshold=MMAP_THRESHOLD):
+    """``mallopt`` as the ``MALLOC_ARENA_MAX`` and ``MALLOC_MMAP_THRESHOLD_`` environment
+    variables would set it; True when it could (glibc only)."""
+    try:
+        mallopt = ctypes.CDLL(None).mallopt
+    except (AttributeError, OSError):
+        return False
+    return bool(mallopt(M_ARENA_MAX, arenas)) and bool(mallopt(M_MMAP_THRESHOLD, mmap_threshold))
+
+
+# Before the node module's other imports start a thread (module docstring).
+configure_malloc()
+
+
+class StopSignals:
+    """The Python handler of SIGINT and SIGTERM: KeyboardInterrupt until :meth:`stop`
+    (module docstring). Installed before ``rclpy.init``, whose handlers call it."""
+
+    SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+    def __init__(self):
+        self.stopping = False
+        for signum in self.SIGNALS:
+            signal.signal(signum, self)
+
+    def __call__(self, signum, frame):
+        if not self.stopping:
+            raise KeyboardInterrupt(signal.Signals(signum).name)
+
+    def stop(self):
+        """The stop has begun: later signals raise nothing."""
+        self.stopping = True
 
 
 def run_node(node_factory, node_name, specs, argv=None, threads=None):
@@ -34,6 +120,7 @@ def run_node(node_factory, node_name, specs, argv=None, threads=None):
     import rclpy
     from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 
+    signals = StopSignals()
     rclpy.init(args=argv)
     node = None
     try:
@@ -59,6 +146,7 @@ def run_node(node_factory, node_name, specs, argv=None, threads=None):
         print(f'{node_name}: {exc}', file=sys.stderr)
         return 2
     finally:
+        signals.stop()
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()

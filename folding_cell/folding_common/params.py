@@ -140,6 +140,24 @@ def validate_params_file(path, node_name, specs):
             raise ParameterFileError(f'{path}: parameter "{name}" {problem}')
 
 
+def change_at_runtime(parameters, runtime, node_name, values, apply):
+    """A node's set-parameters callback: refuse the change of ``parameters`` when one
+    is not among ``runtime`` (the names the node applies while it runs), else store
+    each in ``values`` and call ``apply(name, value)``; the ``SetParametersResult``.
+    Type and range were checked by rclpy against the declared descriptors."""
+    from rcl_interfaces.msg import SetParametersResult
+
+    for parameter in parameters:
+        if parameter.name not in runtime:
+            return SetParametersResult(
+                successful=False,
+                reason=f'{parameter.name} is read at start only; restart {node_name} to change it')
+    for parameter in parameters:
+        values[parameter.name] = parameter.value
+        apply(parameter.name, parameter.value)
+    return SetParametersResult(successful=True)
+
+
 def declare_parameters(node, specs):
     """Declare every spec on ``node``; return a dict name -> value."""
     values = {}

@@ -14,6 +14,11 @@ the strip, which material it is. The fold is re-planned when
   backward phase lays it down: no time to change the path), and
 - fewer than ``max_replans`` switches were made.
 
+A re-plan that reaches the controller after its splice (the machine was slower
+than the lead allows) changes nothing on the arms; the decision still holds,
+so it is planned again at once with a longer lead (:meth:`ClosedLoop.late`),
+for as long as the splice still falls in the forward phase.
+
 The new trajectory is that of the category holding the pliable end of the
 estimate's range, ``eta_max``: the paper's rule for a material known to lie in
 a range (Sect. 4.1 and 4.4: a trajectory for a larger eta than the
@@ -25,17 +30,25 @@ that is down) the fold goes on open loop with one warning.
 """
 
 import math
-import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from folding_common.errors import InvalidInputError
 
+# A re-plan that missed its splice is planned again with a lead this many times
+# what the late one needed (its time and its transport), and at least this many
+# times the lead it missed: a re-plan as slow again still makes it, and as the
+# lead grows geometrically the end of the forward phase ends the attempts.
+# Measured over DDS: 35-127 ms a re-plan on a quiet machine, and once more than
+# splice_lead's 150 ms under CI's full suite on 2 cores.
+LATE_LEAD_FACTOR = 2.0
+
 
 @dataclass(frozen=True)
 class Reading:
-    """One in-fold estimate as the executor received it (``received``: its monotonic clock)."""
+    """One in-fold estimate as the executor received it (``received``: the executor's
+    running clock, ``running_clock``)."""
 
     eta: float
     eta_min: float
@@ -115,7 +128,8 @@ class ClosedLoop:
 
     ``candidates`` maps a category name to its prepared ``splice.Candidate``;
     ``current`` is the category being folded (None: the fold's trajectory is
-    no category's, and nothing is re-planned).
+    no category's, and nothing is re-planned); ``lead`` [s] is how long after
+    a decision its splice starts (``splice_lead``, longer after a late re-plan).
     """
 
     categories: object
@@ -124,6 +138,7 @@ class ClosedLoop:
     min_frames: int
     max_replans: int
     timeout: float
+    lead: float
     active: bool
     switches: list = field(default_factory=list)
     latest: Reading = None
@@ -138,10 +153,9 @@ class ClosedLoop:
         if phase == 'forward':
             self.at_forward_end = reading
 
-    def stale(self, phase, expected, now=None):
+    def stale(self, phase, expected, now):
         """The warning, once, when no estimate came for ``timeout`` s of the forward
-        phase since estimates are ``expected``."""
-        now = time.monotonic() if now is None else now
+        phase since estimates are ``expected`` (``now`` on the readings' clock)."""
         if not self.active or phase != 'forward' or not expected or self.warned:
             return None
         if self.forward_since is None:
@@ -152,6 +166,16 @@ class ClosedLoop:
         self.warned = True
         return (f'closed loop: no in-fold estimate for {self.timeout:g} s of the forward phase '
                 f'(is the strip camera publishing?); folding on open loop')
+
+    def late(self, category, took, gap, splice_time):
+        """A re-plan to ``category`` that took ``took`` s and needs ``gap`` s to reach
+        the controller missed its splice at ``splice_time`` [s]: the next attempt's
+        lead (``LATE_LEAD_FACTOR``); the note saying so."""
+        missed = self.lead
+        self.lead = LATE_LEAD_FACTOR * max(took + gap, missed)
+        return (f'closed loop: the re-plan for {category} took {1e3 * took:.0f} ms, past its splice at '
+                f'{splice_time:.2f} s ({1e3 * missed:.0f} ms lead); planning it again with a '
+                f'{1e3 * self.lead:.0f} ms lead')
 
     def decide(self, motion, splice_index):
         """``(category, reason)`` to re-plan to now, or None (module docstring).

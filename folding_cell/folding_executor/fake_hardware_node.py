@@ -8,12 +8,14 @@ controller's state on ``/dual_arm_controller/status`` (latched). A trajectory
 starts when it arrives (``header.stamp`` is not used).
 
 Twin: given the strip's placement on ``/folding_executor/strip`` (latched), the
-grasp path executed by each trajectory is recorded; when the trajectory is done,
-a strip of the true ``eta_m`` and ``strip_length`` is folded along it (eq. 9, in
-a thread of its own) and the outcome is published, latched, on
-``/fake_hardware/fold_outcome`` (``FoldOutcome``), the strip's shape at the
-touch on ``/fake_hardware/strip_marker`` (``visualization_msgs/Marker``, a topic
-the recorder records by default).
+grasp path executed by each trajectory is recorded (its joints are kept too: a placement
+that comes after its trajectory started, or replaces the last fold's, gives the path from the
+motion's start under the new placement); when the trajectory is done,
+a strip of the true ``eta_m`` and ``strip_length`` is folded along it (eq. 9) and
+the outcome is published, latched, on ``/fake_hardware/fold_outcome``
+(``FoldOutcome``), the strip's shape at the touch on
+``/fake_hardware/strip_marker`` (``visualization_msgs/Marker``, a topic the
+recorder records by default).
 
 Strip camera: the same strip followed live along the executed poses
 (``live_twin``, a thread of its own fed by the joint-state tick) and seen by a
@@ -22,14 +24,37 @@ gripper, dropout, noise), published as ``sensor_msgs/PointCloud2`` in the
 ``world`` frame on ``/strip_camera/points`` at ``camera_rate``, stamped with
 the joint state whose pose it shows. ``camera_enabled`` switches it off and
 on while running.
+
+Concurrency, so that ``/joint_states`` keeps its rate whatever else happens:
+the joint-state timer has a callback group of its own (an incoming trajectory,
+hundreds of points to convert, never delays a sample; rclpy 7.1's
+MultiThreadedExecutor also spins while a ready entity waits for its busy
+group), the controller's state is shared under a lock, and the twin's fold
+after the motion runs in a worker process: seconds of Python numerics in a
+thread of this process held the GIL for up to a second (measured: no joint
+state for 1.03 s on a loaded machine), which the executor reads as stale joint
+states.
+
+Stop: ``destroy_node`` kills the twin's worker (a twin fold in progress has
+nobody to publish to) and joins its pool (``library.stop_workers``). A pool shut
+down without waiting was left to the interpreter's exit, whose ``_python_exit``
+then wrote to the wake-up pipe that the pool's manager thread was closing: CI's
+SIGTERM test of the cell printed "OSError: [Errno 9] Bad file descriptor" from
+this node's exit.
 """
 
+# First: malloc is configured before numpy and scipy start their threads (node_runner).
+from folding_common.node_runner import run_node
+
+import importlib
 import math
+import multiprocessing
 import threading
+from concurrent.futures import CancelledError, ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 
 import numpy as np
 from geometry_msgs.msg import Point
-from rcl_interfaces.msg import SetParametersResult
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
 from sensor_msgs.msg import JointState, PointCloud2
@@ -38,8 +63,7 @@ from visualization_msgs.msg import Marker
 
 from folding_common.errors import FoldingCellError
 from folding_common.point_cloud import xyz_cloud
-from folding_common.node_runner import run_node
-from folding_common.params import ParamSpec, declare_parameters
+from folding_common.params import ParamSpec, change_at_runtime, declare_parameters
 from folding_common.qos import LATCHED
 from folding_executor.cell import grasp_poses_of
 from folding_executor.execution import load_checked_cell
@@ -48,11 +72,11 @@ from folding_executor.fake_hardware import (
 from folding_executor.live_twin import LiveTwin
 from folding_executor.placement import StripPlacement, assign_grasps
 from folding_executor.strip_camera import CameraModel
-from folding_executor.strip_twin import (
-    fold_plane_pose, simulate_executed_fold, strip_points_in_world, twin_fold_path)
+from folding_executor.strip_twin import fold_plane_pose, fold_twin, strip_points_in_world
 from folding_executor.timing import JointLimits
 from folding_interfaces.msg import ControllerStatus, FoldOutcome
 from folding_interfaces.msg import StripPlacement as StripPlacementMsg
+from folding_planner.library import init_worker, stop_workers
 
 NODE_NAME = 'fake_hardware'
 
@@ -106,7 +130,8 @@ def trajectory_command(msg):
             continue
         if len(lengths) > 1:
             raise TrajectoryRejected(f'{name}: some points have {min(lengths)} values, others {max(lengths)}')
-        fields[name] = np.array([list(getattr(point, name)) for point in points], dtype=float).reshape(
+        # The fields are array.array('d'): numpy reads their buffers, no float objects made.
+        fields[name] = np.array([getattr(point, name) for point in points], dtype=float).reshape(
             len(points), -1)
     times = np.array([p.time_from_start.sec + 1e-9 * p.time_from_start.nanosec for p in points])
     return JointTrajectoryCommand(tuple(msg.joint_names), times, **fields)
@@ -127,19 +152,32 @@ class FakeHardwareNode(Node):
         self.placement = None
         self.holding_arm = None
         self.recorded = None
+        # The joints of the motion's samples: the placement and the trajectory come on
+        # topics of their own, with no order between them, so a fold's placement may come
+        # after its first samples (none yet, or the last fold's).
+        self.motion = []
+        # The controller, the placement and the recorded path, shared by the timer and
+        # the subscriptions.
+        self.lock = threading.Lock()
+        # rclpy's DDS threads must not be forked: the twin's worker is spawned.
+        self.twin_pool = ProcessPoolExecutor(1, mp_context=multiprocessing.get_context('spawn'),
+                                             initializer=init_worker)
+        # The worker starts and imports the simulation now, not after the first fold.
+        self.twin_pool.submit(importlib.import_module, 'folding_planner.simulation')
         self.outcome_pub = self.create_publisher(FoldOutcome, '~/fold_outcome', LATCHED)
         self.marker_pub = self.create_publisher(Marker, '~/strip_marker', LATCHED)
-        group = MutuallyExclusiveCallbackGroup()
+        commands = MutuallyExclusiveCallbackGroup()
         self.create_subscription(StripPlacementMsg, '/folding_executor/strip', self.on_placement,
-                                 LATCHED, callback_group=group)
+                                 LATCHED, callback_group=commands)
         self.joint_state_pub = self.create_publisher(JointState, '/joint_states', 10)
         self.status_pub = self.create_publisher(ControllerStatus, '/dual_arm_controller/status', LATCHED)
         self.create_subscription(JointTrajectory, '/dual_arm_controller/joint_trajectory',
-                                 self.on_trajectory, 10, callback_group=group)
+                                 self.on_trajectory, 10, callback_group=commands)
         self.create_timer(1.0 / self.params['publish_rate'], self.publish_joint_states,
-                          callback_group=group)
+                          callback_group=MutuallyExclusiveCallbackGroup())
         self.publish_status(self.controller.status)
-        self.add_on_set_parameters_callback(self.on_set_parameters)
+        self.add_on_set_parameters_callback(lambda parameters: change_at_runtime(
+            parameters, RUNTIME_PARAMETERS, NODE_NAME, self.params, self.apply_parameter))
         self.cloud_pub = self.create_publisher(PointCloud2, '/strip_camera/points', 10)
         rotation_length = self.config['timing']['rotation_length']
         self.live_twin = LiveTwin(
@@ -154,28 +192,29 @@ class FakeHardwareNode(Node):
         self.live_twin.start()
 
     def publish_cloud(self, points, stamp):
-        self.cloud_pub.publish(xyz_cloud(points, 'world', stamp))
+        try:
+            self.cloud_pub.publish(xyz_cloud(points, 'world', stamp))
+        except RuntimeError:
+            # The live twin's thread runs until destroy_node, after rclpy's signal
+            # handler has shut the context down from its own thread: a frame published
+            # in between raises RCLError ("publisher's context is invalid"), and has
+            # nobody to go to. With the context up it is a failure.
+            if self.context.ok():
+                raise
 
     def destroy_node(self):
         self.live_twin.stop()
+        stop_workers(self.twin_pool, kill=True)
         super().destroy_node()
 
-    def on_set_parameters(self, parameters):
-        # Type and range were checked by rclpy against the declared descriptors.
-        for parameter in parameters:
-            if parameter.name not in RUNTIME_PARAMETERS:
-                return SetParametersResult(
-                    successful=False,
-                    reason=f'{parameter.name} is read at start only; restart {NODE_NAME} to change it')
-        for parameter in parameters:
-            self.params[parameter.name] = parameter.value
-            if parameter.name == 'camera_enabled':
-                self.live_twin.enabled = bool(parameter.value)
-                self.get_logger().info(f'strip camera {"on" if parameter.value else "off"}')
-            else:
-                self.controller.speed_scale = float(parameter.value)
-                self.get_logger().info(f'speed override now {parameter.value:g}')
-        return SetParametersResult(successful=True)
+    def apply_parameter(self, name, value):
+        if name == 'camera_enabled':
+            self.live_twin.enabled = bool(value)
+            self.get_logger().info(f'strip camera {"on" if value else "off"}')
+        else:
+            with self.lock:
+                self.controller.speed_scale = float(value)
+            self.get_logger().info(f'speed override now {value:g}')
 
     def publish_status(self, status, stamp=None):
         if status.state == 'rejected':
@@ -189,80 +228,110 @@ class FakeHardwareNode(Node):
     def publish_joint_states(self):
         # One clock reading for the sample and its stamp: the executor
         # compares the stamp with the plan's timing (its path tolerance).
-        stamp = self.get_clock().now()
-        (position, velocity, _), change = self.controller.sample(stamp.nanoseconds * 1e-9)
-        msg = JointState()
-        msg.header.stamp = stamp.to_msg()
-        msg.name = list(self.controller.joint_names)
-        msg.position = position.tolist()
-        msg.velocity = velocity.tolist()
-        self.joint_state_pub.publish(msg)
-        if self.placement is not None:
-            grasp = grasp_poses_of(self.cell, position, self.fk_data)[self.holding_arm]
-            pose = fold_plane_pose(self.cell.world_from_table, self.placement, grasp)
-            self.live_twin.offer(msg.header.stamp, pose)
+        with self.lock:
+            stamp = self.get_clock().now()
+            (position, velocity, _), change = self.controller.sample(stamp.nanoseconds * 1e-9)
+            msg = JointState()
+            msg.header.stamp = stamp.to_msg()
+            msg.name = list(self.controller.joint_names)
+            msg.position = position.tolist()
+            msg.velocity = velocity.tolist()
+            self.joint_state_pub.publish(msg)
             if self.recorded is not None:
-                self.recorded.append(pose)
-        if change is not None:
+                self.motion.append(np.array(position))
+            if self.placement is not None:
+                pose = self.grasp_pose(position)
+                self.live_twin.offer(msg.header.stamp, pose)
+                if self.recorded is not None:
+                    self.recorded.append(pose)
+            if change is None:
+                return
             self.publish_status(change, stamp)
             if change.state == 'done' and self.recorded:
-                threading.Thread(target=self.fold_twin, args=(self.recorded, self.placement),
-                                 daemon=True).start()
-            self.recorded = None
+                self.fold_twin(self.recorded, self.placement)
+            self.recorded, self.motion = None, []
+
+    def grasp_pose(self, position):
+        """The fold-plane pose of the holding arm's grasp frame (the lock held)."""
+        grasp = grasp_poses_of(self.cell, position, self.fk_data)[self.holding_arm]
+        return fold_plane_pose(self.cell.world_from_table, self.placement, grasp)
 
     def on_placement(self, msg):
-        self.placement = StripPlacement(msg.x, msg.y, msg.yaw, msg.length, msg.width)
+        placement = StripPlacement(msg.x, msg.y, msg.yaw, msg.length, msg.width)
         placement_config = self.config['placement']
-        self.holding_arm = assign_grasps(self.placement, self.cell, placement_config['two_arm_width'],
-                                         placement_config['single_arm'])[0].arm
-        self.live_twin.place(self.placement)
+        arm = assign_grasps(placement, self.cell, placement_config['two_arm_width'],
+                            placement_config['single_arm'])[0].arm
+        with self.lock:
+            self.placement, self.holding_arm = placement, arm
+            if self.recorded is not None:
+                # The fold began before its placement arrived: its path starts at its start.
+                self.recorded = [self.grasp_pose(position) for position in self.motion]
+            path = list(self.recorded or ())
+        self.live_twin.place(placement, path)
 
     def fold_twin(self, recorded, placement):
-        """Fold the twin along the recorded grasp path; publish the outcome."""
+        """Fold the twin along the recorded grasp path in the worker process; the outcome
+        is published when it is done."""
+        future = self.twin_pool.submit(
+            fold_twin, recorded, self.params['strip_length'], self.params['eta_m'],
+            self.params['twin_samples'], self.config['timing']['rotation_length'],
+            self.params['grasp_tolerance'])
+        future.add_done_callback(lambda done: self.publish_outcome(done, placement))
+
+    def publish_outcome(self, future, placement):
+        """The outcome of a twin fold (in the pool's thread, or at once when done)."""
         outcome = FoldOutcome(valid=False, eta_m=self.params['eta_m'], displacement=math.nan)
         try:
-            path = twin_fold_path(*np.array(recorded).T, self.params['strip_length'],
-                                  self.params['twin_samples'], self.config['timing']['rotation_length'],
-                                  self.params['grasp_tolerance'])
-            simulation = simulate_executed_fold(path, self.params['eta_m'])
-            outcome.valid = simulation.touched
-            outcome.displacement = simulation.displacement
-            outcome.message = (f'displacement {1e3 * simulation.displacement:.2f} mm' if simulation.touched
-                               else 'the upper layer never touched the lower one')
-            self.publish_strip(placement, simulation.states[-1])
+            twin = future.result()
+        except (CancelledError, BrokenProcessPool):
+            return  # the node is stopping
         except FoldingCellError as reason:
             outcome.message = f'the twin could not fold: {reason}'
+        else:
+            outcome.valid = twin.touched
+            outcome.displacement = twin.displacement
+            outcome.message = (f'displacement {1e3 * twin.displacement:.2f} mm' if twin.touched
+                               else 'the upper layer never touched the lower one')
+            self.publish_strip(placement, twin.x, twin.y)
+        if not self.context.ok():
+            return
         outcome.stamp = self.get_clock().now().to_msg()
         self.get_logger().info(f'fold outcome: {outcome.message}')
         self.outcome_pub.publish(outcome)
 
-    def publish_strip(self, placement, state):
+    def publish_strip(self, placement, x, y):
         marker = Marker(type=Marker.LINE_STRIP, action=Marker.ADD, ns='strip')
         marker.header.frame_id = 'world'
         marker.header.stamp = self.get_clock().now().to_msg()
         marker.pose.orientation.w = 1.0
         marker.scale.x = min(placement.width, 0.05)
         marker.color.r, marker.color.g, marker.color.b, marker.color.a = 0.2, 0.3, 0.8, 1.0
-        points = strip_points_in_world(self.cell.world_from_table, placement, state.x, state.y)
+        points = strip_points_in_world(self.cell.world_from_table, placement, x, y)
         marker.points = [Point(x=float(p[0]), y=float(p[1]), z=float(p[2])) for p in points]
         self.marker_pub.publish(marker)
 
     def on_trajectory(self, msg):
         # The status is stamped with the time the trajectory started: the
         # origin of its time_from_start for anyone following it.
-        stamp = self.get_clock().now()
         try:
-            status = self.controller.command(trajectory_command(msg), stamp.nanoseconds * 1e-9)
+            command = trajectory_command(msg)
         except TrajectoryRejected as reason:
-            status = Status('rejected', str(reason))
-        if status.state == 'executing' and self.placement is not None:
-            # A trajectory that replaces a running one (a re-planned fold)
-            # continues the executed path; one that starts from rest begins it.
-            if self.recorded is None:
-                self.recorded = []
-        elif status.state != 'rejected':
-            self.recorded = None
-        self.publish_status(status, stamp)
+            command, status = None, Status('rejected', str(reason))
+        with self.lock:
+            stamp = self.get_clock().now()
+            if command is not None:
+                try:
+                    status = self.controller.command(command, stamp.nanoseconds * 1e-9)
+                except TrajectoryRejected as reason:
+                    status = Status('rejected', str(reason))
+            if status.state == 'executing':
+                # A trajectory that replaces a running one (a re-planned fold)
+                # continues the executed path; one that starts from rest begins it.
+                if self.recorded is None:
+                    self.recorded = []
+            elif status.state != 'rejected':
+                self.recorded, self.motion = None, []
+            self.publish_status(status, stamp)
 
 
 def main(argv=None):

@@ -3,11 +3,19 @@
 ``strip_twin`` folds the twin after a motion (the fold's outcome). This is the
 same strip live: a thread of its own that, ``rate`` times a second, takes the
 newest grasp pose the controller executed (``offer``, from the joint-state
-tick: a pose and the stamp of its joint state, nothing computed there) and
+tick: a pose and the stamp of its joint state; there only the edge test of
+item 1, a few comparisons, no solve) and
 
 1. before the gripper holds the strip (the approach), the strip lies flat;
    it is held from the moment the pose is at the flat strip's edge (the
-   twin's criterion, ``strip_twin.executed_fold_path``);
+   twin's criterion, ``strip_twin.executed_fold_path``), judged on every
+   offered pose, not only on the ones this thread takes: the gripper is at
+   the edge for about 0.3 s of a bvp fold, six camera periods, and a thread
+   held up that long on a loaded machine took the gripper past it, the
+   strip then lay flat under a lifted gripper for the whole fold (an
+   in-fold estimate at the grid's edge, residual 2.8 mm, in a CI-style
+   run). A placement that comes after the motion began (``place``) brings
+   the motion's path so far, for the same reason;
 2. while held, steps it to that pose (``folding_planner.clamped_strip``,
    eq. 9 from the last state), so the 100 Hz joint states never wait for it;
 3. shows the state to the camera (``strip_camera.observe_profile``), maps the
@@ -54,6 +62,7 @@ class LiveTwin:
         self._offered = None
         self._placement = None
         self._placed = False
+        self._edge_seen = False
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name='live_twin', daemon=True)
         self.frames = 0
@@ -65,16 +74,21 @@ class LiveTwin:
         self._stop.set()
         self._thread.join(timeout=5.0)
 
-    def place(self, placement):
-        """A strip laid at ``placement`` (a new fold): flat, not held."""
+    def place(self, placement, path=()):
+        """A strip laid at ``placement`` (a new fold): flat, not held, unless ``path``,
+        the grasp poses of the motion so far, reached its edge."""
+        edge_seen = any(self.holds_edge(pose) for pose in path)
         with self._lock:
             self._placement = placement
             self._placed = True
+            self._edge_seen = edge_seen
 
     def offer(self, stamp, pose):
         """The newest executed grasp pose ``(x, y, theta)`` (fold plane) and its stamp."""
+        at_edge = self.holds_edge(pose)
         with self._lock:
             self._offered = (stamp, pose)
+            self._edge_seen = self._edge_seen or at_edge
 
     def holds_edge(self, pose):
         """Whether the gripper is at the flat strip's edge (it takes hold there)."""
@@ -88,7 +102,7 @@ class LiveTwin:
         while not self._stop.wait(max(0.0, deadline - time.monotonic())):
             deadline = max(deadline + self.period, time.monotonic())
             with self._lock:
-                offered, placed = self._offered, self._placed
+                offered, placed, edge_seen = self._offered, self._placed, self._edge_seen
                 if placed:
                     placement, self._placed = self._placement, False
             if placed:
@@ -98,7 +112,7 @@ class LiveTwin:
                 continue
             last = offered
             stamp, pose = offered
-            if not holding and self.holds_edge(pose):
+            if not holding and edge_seen:
                 holding = True
             if holding and not lost:
                 try:

@@ -16,12 +16,14 @@ trajectory. The strip's placement is published, latched, on
 ``/robot_description``.
 
 Faults end a fold with a message and leave the node ready for the next: a
-missing estimator or planner (``service_wait``), joint states older than
-``joint_state_timeout``, and arms that do not follow the plan: every measured
+missing estimator or planner (``service_wait``), no joint state for
+``joint_state_timeout`` of the node's watching (``running_clock``: a stall of its
+own process does not count), and arms that do not follow the plan: every measured
 joint within ``path_tolerance`` of the trajectory's position at the same time
 (the joint state's stamp counted from the controller's start, the stamp of its
 ``executing`` status), as ros2_control's path constraints. With
-``record_bags`` each fold is recorded in one MCAP bag in ``bag_dir``, closed
+``record_bags`` each fold is recorded in one MCAP bag in ``bag_dir`` (what was
+published during the fold, not a latched topic's earlier messages), closed
 once it holds the fold outcome this node received (``bag_outcome_wait``).
 
 Closed loop (the goal's ``closed_loop``, or the ``closed_loop`` parameter for
@@ -37,31 +39,37 @@ warning; the in-fold estimate at the end of the forward phase is in every
 fold's result when there is one.
 """
 
+# First: malloc is configured before numpy and scipy start their threads (node_runner).
+from folding_common.node_runner import run_node
+
 import collections
 import math
 import os
 import threading
 import time
+from dataclasses import replace
 
 import numpy as np
 from builtin_interfaces.msg import Duration
-from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.action import CancelResponse, GoalResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from folding_common.errors import FoldingCellError, InvalidInputError
-from folding_common.node_runner import run_node
-from folding_common.params import ParamSpec, declare_parameters
+from folding_common.params import ParamSpec, change_at_runtime, declare_parameters
 from folding_common.qos import LATCHED
+from folding_common.responses import DeliveringActionServer
 from folding_executor.execution import (
     FoldMonitor, largest_joint_deviation, load_checked_cell, solve_fold_joints, time_fold_motion,
     validate_fold_trajectory, validate_target_material)
 from folding_executor.closed_loop import (
     ClosedLoop, Reading, Switch, category_of_trajectory, estimates_expected_from)
 from folding_executor.placement import StripPlacement, validate_placement
+from folding_executor.running_clock import RunningClock
 from folding_executor.splice import (
     SpliceError, prepare_candidate, remaining_trajectory, splice_index, splice_motion, splice_settings)
 from folding_executor.timing import TimingError
@@ -77,7 +85,8 @@ NODE_NAME = 'folding_executor'
 
 PARAMETERS = (
     ParamSpec('joint_state_timeout', 1.0,
-              'abort a fold when /joint_states is older than this [s]', min=0.05, max=60.0),
+              'abort a fold when /joint_states has been silent this long while the executor watched '
+              '(running_clock) [s]', min=0.05, max=60.0),
     ParamSpec('cell_config', '', "the cell's YAML (model, limits, placement); empty: config/cell.yaml"),
     ParamSpec('service_timeout', 300.0,
               'longest wait for the estimator or the planner (a new BVP plan takes minutes) [s]',
@@ -90,9 +99,13 @@ PARAMETERS = (
     ParamSpec('outcome_timeout', 120.0,
               'longest wait after the motion for the fold outcome of the (fake) hardware; 0: none [s]',
               min=0.0, max=3600.0),
-    ParamSpec('service_wait', 2.0,
-              'a fold fails when the estimator or planner service is not found within this [s]',
+    ParamSpec('service_wait', 10.0,
+              'a fold fails when the estimator or planner service is not found within this '
+              '(discovery of a node that has just started takes up to 6 s on a loaded machine) [s]',
               min=0.1, max=60.0),
+    ParamSpec('result_keep', 60.0,
+              'how long the result of a finished fold is kept for a client that asks for it [s]',
+              min=1.0, max=3600.0),
     ParamSpec('path_tolerance', 0.05,
               'abort when a measured joint is further than this from the planned trajectory at '
               'the same time [rad]', min=1e-4, max=3.2),
@@ -117,6 +130,30 @@ PARAMETERS = (
               'the transition starts this long after the decision (re-plan and transport) [s]',
               min=0.02, max=5.0),
 )
+
+# What an operator may change while the node runs (ros2 param set); the others
+# are read at start.
+RUNTIME_PARAMETERS = ('splice_lead',)
+
+# Joint speed below which the arms are at rest, as a fold's start must be (its
+# approach is timed from rest) [rad/s]: over the 0.2-0.35 s from that joint state
+# to the controller taking the trajectory (measured, loaded machine) the arms then
+# drift under 4 mrad, a fifth of the 20 mrad the controller's check of the first
+# point allows the slowest joint (1 rad/s over the 0.02 s sample period).
+REST_SPEED = 0.01
+
+# The executor's timeouts count the time its watching loops ran (running_clock):
+# a loop ticks every monitor period plus its work, and a gap between two ticks
+# counts this many periods at most. A longer one is a stall of the executor (a
+# re-plan's 35-130 ms also count less: the subscriptions ran meanwhile).
+WATCH_STEP_PERIODS = 2
+
+# The watch needs the newest joint state, not every one: best effort, as ROS's
+# sensor data profile. A reliable reader that lost samples (its process stopped,
+# its socket full) holds every later sample until the writer's repair: after the
+# executor resumed from a 1.5 s stop it received no joint state for 1.7 s while
+# the controller published at 100 Hz, and aborted the fold as stale.
+JOINT_STATE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
 
 # Points of a re-planned trajectory start this long after it is published
 # (two sample periods): the controller goes from its current state to the first.
@@ -147,6 +184,11 @@ class MessageLog:
     def count(self):
         with self._lock:
             return self._count
+
+    def latest(self):
+        """The newest message, or None."""
+        with self._lock:
+            return self._messages[-1] if self._messages else None
 
     def since(self, seen):
         """``(messages after the first seen ones, count so far)``."""
@@ -185,6 +227,7 @@ class ExecutorNode(Node):
         self.busy = threading.Lock()
         self.state_lock = threading.Lock()
         self.joint_state = None
+        self.running = RunningClock(WATCH_STEP_PERIODS / self.params['monitor_rate'])
         self.recorder = self.make_recorder() if self.params['record_bags'] else None
         # The recorder's callbacks need a thread of their own while a fold blocks one.
         self.executor_threads = 5 if self.recorder is not None else 4
@@ -194,7 +237,7 @@ class ExecutorNode(Node):
         self.outcome_marks = None
         self.in_fold = MessageLog()
         inputs = ReentrantCallbackGroup()
-        self.create_subscription(JointState, '/joint_states', self.on_joint_state, 10,
+        self.create_subscription(JointState, '/joint_states', self.on_joint_state, JOINT_STATE_QOS,
                                  callback_group=inputs)
         self.create_subscription(ControllerStatus, '/dual_arm_controller/status', self.on_status,
                                  LATCHED, callback_group=inputs)
@@ -211,13 +254,23 @@ class ExecutorNode(Node):
         self.planner = self.create_client(PlanFold, '/folding_planner/plan', callback_group=clients)
         self.estimator = self.create_client(EstimateMaterial, '/material_estimator/estimate',
                                             callback_group=clients)
-        self.action_server = ActionServer(
+        # Results are sent again while a client's reader is not matched, and kept for
+        # result_keep, not rclpy's 900 s: every goal kept is memory and an entry of every
+        # goal status message.
+        self.action_server = DeliveringActionServer(
             self, ExecuteFold, '~/execute_fold', self.execute,
             goal_callback=self.on_goal, cancel_callback=lambda _goal: CancelResponse.ACCEPT,
-            callback_group=ReentrantCallbackGroup())
+            callback_group=ReentrantCallbackGroup(), result_timeout=int(self.params['result_keep']))
+        self.add_on_set_parameters_callback(lambda parameters: change_at_runtime(
+            parameters, RUNTIME_PARAMETERS, NODE_NAME, self.params, self.apply_parameter))
+
+    def apply_parameter(self, name, value):
+        # A fold under way keeps the lead it started with.
+        self.splice_settings = replace(self.splice_settings, lead=float(value))
+        self.get_logger().info(f'{name} now {value:g} s')
 
     def make_recorder(self):
-        return FoldRecorder(self, **recorder_kwargs(load_recorder_config()))
+        return FoldRecorder(self, history=False, **recorder_kwargs(load_recorder_config()))
 
     def on_joint_state(self, msg):
         index = {name: k for k, name in enumerate(msg.name)}
@@ -228,7 +281,13 @@ class ExecutorNode(Node):
         q = np.array([msg.position[index[name]] for name in self.cell.joint_names])
         stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
         with self.state_lock:
-            self.joint_state = (time.monotonic(), q, stamp)
+            if len(msg.velocity) == len(msg.name):
+                qd = np.array([msg.velocity[index[name]] for name in self.cell.joint_names])
+            elif self.joint_state is not None and stamp > self.joint_state[2]:
+                qd = (q - self.joint_state[1]) / (stamp - self.joint_state[2])
+            else:
+                qd = None
+            self.joint_state = (self.running.now(), q, stamp, qd)
 
     def on_status(self, msg):
         self.statuses.append(msg)
@@ -244,39 +303,108 @@ class ExecutorNode(Node):
         self.get_logger().warning('fold goal rejected: another fold is running (one at a time)')
         return GoalResponse.REJECT
 
-    def joint_sample(self):
-        """``(q, stamp)`` of the latest joint state, or an error when it is
-        older than ``joint_state_timeout`` (or none ever came)."""
+    def fresh_joint_state(self):
+        """``(received, q, stamp, qd or None)`` of the latest joint state, or an
+        error when it is older than ``joint_state_timeout`` (or none ever came).
+        Its age is the running time (``self.running``, ticked by the caller's loop)
+        since it came: how long this node has watched for a newer one."""
         with self.state_lock:
             state = self.joint_state
         timeout = self.params['joint_state_timeout']
         if state is None:
             raise FoldAborted(f'no /joint_states within joint_state_timeout {timeout} s: '
                               'is the arm controller running?')
-        age = time.monotonic() - state[0]
+        age = self.running.now() - state[0]
         if age > timeout:
-            raise FoldAborted(f'/joint_states stale: the last one is {age:.2f} s old '
-                              f'(joint_state_timeout {timeout} s); is the arm controller running?')
-        return state[1], state[2]
+            stamped = self.get_clock().now().nanoseconds * 1e-9 - state[2]
+            raise FoldAborted(f'/joint_states stale: none came in {age:.2f} s of watching (joint_state_timeout '
+                              f'{timeout} s; the last one is stamped {stamped:.2f} s ago); is the arm '
+                              'controller running?')
+        return state
+
+    def joint_sample(self):
+        """``(q, stamp)`` of the latest joint state, fresh (``fresh_joint_state``)."""
+        return self.fresh_joint_state()[1:3]
 
     def current_q(self):
         return self.joint_sample()[0]
 
-    def wait_for_joint_state(self):
-        """The current joints; waits up to the timeout for a fresh joint state."""
-        deadline = time.monotonic() + self.params['joint_state_timeout']
+    def wait_for_rest(self):
+        """The joints a fold starts from: a fresh joint state of arms at rest
+        (every joint slower than ``REST_SPEED``) measured after this call began
+        (its ``header.stamp`` not earlier), waited for up to ``joint_state_timeout``.
+
+        The latest joint state received can be older than what the arms have done
+        since: on a loaded machine, a fold goal sent right after another commander
+        had started the arms (the client saw its ``executing`` status) was planned
+        from the posture at rest before that, and the controller refused it 0.15 s
+        after the other motion began ("point 0: r1_wrist_3_joint average velocity
+        7.556 exceeds its limit 2"). A state measured after the call began shows
+        every motion begun before the goal came. The controller's stamps are
+        compared with this node's clock: the cell's clocks agree (one machine, or
+        synchronized as ROS expects); one behind by more than the timeout is named.
+
+        Arms that still move, or a controller whose latest status is
+        ``executing`` (a trajectory holding still for a while: a state at rest
+        then says nothing of the next), are stopped and waited for up to
+        ``execution_margin``, the controller's allowance for being late:
+        only this node commands them, so they are on a trajectory whose stop has
+        not reached the controller yet. A stop published while the controller
+        was paused (SIGSTOP) is lost by the transport and repaired by reliable
+        delivery, which holds back the stops after it too: measured 0.44 s and
+        more than 1 s after the controller resumed, on its old trajectory
+        meanwhile. A fold planned from a posture the arms have left is rejected.
+        The waits count this node's running time (``self.running``)."""
+        timeout = self.params['joint_state_timeout']
+        asked = self.get_clock().now().nanoseconds * 1e-9
+        deadline = self.running.tick() + timeout
+        moving = stopped = None
         while True:
+            now = self.running.tick()
             try:
-                return self.current_q()
+                _, q, stamp, qd = self.fresh_joint_state()
             except FoldAborted:
-                if time.monotonic() > deadline:
+                if now > deadline:
                     raise
+            else:
+                if stamp < asked:
+                    if now > deadline:
+                        raise FoldAborted(
+                            f'no /joint_states measured after the fold began within joint_state_timeout '
+                            f'{timeout} s (the latest is stamped {asked - stamp:.3f} s before): is the arm '
+                            "controller's clock behind this node's?")
+                elif qd is not None:
+                    joint = int(np.argmax(np.abs(qd)))
+                    still = abs(qd[joint]) < REST_SPEED
+                    status = self.statuses.latest()
+                    executing = status is not None and status.state == 'executing'
+                    if still and not executing:
+                        if stopped is not None:
+                            self.get_logger().info(
+                                f'the arms are at rest {time.monotonic() - stopped:.2f} s after the stop')
+                        return q
+                    moving = ('the controller is executing a trajectory (the arms still for now)' if still else
+                              f'the arms are moving ({self.cell.joint_names[joint]} at {qd[joint]:.3g} rad/s)')
+                    if stopped is None:
+                        self.get_logger().warning(f'{moving} at the start of a fold: stopping them')
+                        self.stop_arms()
+                        stopped = time.monotonic()
+                        deadline = now + self.params['execution_margin']
+                if now > deadline:
+                    if stopped is None:
+                        raise FoldAborted(f'no joint velocities in /joint_states within joint_state_timeout '
+                                          f'{timeout} s: a fold starts from rest')
+                    raise FoldAborted(f'{moving} execution_margin '
+                                      f'{self.params["execution_margin"]:g} s after a stop; a fold starts '
+                                      'from rest')
             time.sleep(0.01)
 
     def call(self, client, request, what):
         """A service call from inside the action's callback (another thread
         of the executor delivers the answer)."""
         wait = self.params['service_wait']
+        if not client.service_is_ready():
+            self.get_logger().info(f'{what}: waiting up to {wait:g} s for {client.srv_name}')
         if not client.wait_for_service(timeout_sec=wait):
             raise FoldingCellError(f'{what}: {client.srv_name} is not available after {wait:g} s; '
                                    f'is the {service_owner(client.srv_name)} node running?')
@@ -375,7 +503,7 @@ class ExecutorNode(Node):
             eta_t=float(eta_t), length=strip.length, method=goal.method), 'planner').trajectory
         path = validate_fold_trajectory(planned.x, planned.y, planned.theta, planned.phase)
         self.feedback(goal_handle, 'ik')
-        q_current = self.wait_for_joint_state()
+        q_current = self.wait_for_rest()
         joints = solve_fold_joints(self.cell, self.config, placement, path, q_current)
         loop = self.prepare_closed_loop(goal, placement, path, eta_t, q_current)
         self.feedback(goal_handle, 'timing')
@@ -396,7 +524,8 @@ class ExecutorNode(Node):
         prepared for a splice, when the fold is closed loop and can be."""
         current = category_of_trajectory(self.categories, eta_t)
         loop = ClosedLoop(self.categories, current, {}, self.params['min_in_fold_frames'],
-                          self.params['max_replans'], self.params['in_fold_timeout'], active=False)
+                          self.params['max_replans'], self.params['in_fold_timeout'],
+                          self.splice_settings.lead, active=False)
         if not (goal.closed_loop or self.params['closed_loop']):
             return loop
         if (goal.method or 'bvp') != 'bvp':
@@ -474,7 +603,9 @@ class ExecutorNode(Node):
         start = time.monotonic()
         start_stamp = self.get_clock().now().nanoseconds * 1e-9
         self.trajectory_pub.publish(joint_trajectory_msg(self.cell.joint_names, motion.trajectory))
-        deadline = start + motion.trajectory.duration + self.params['execution_margin']
+        # The controller's lateness, as the joint states' silence, in running time.
+        watched = self.running.tick()
+        deadline = watched + motion.trajectory.duration + self.params['execution_margin']
         period = 1.0 / self.params['monitor_rate']
         started = None
         tracking = 0.0
@@ -482,6 +613,7 @@ class ExecutorNode(Node):
         eta_t = result.final_eta_t
         expected_from = estimates_expected_from(motion, placement.length)
         while True:
+            self.running.tick()
             if goal_handle.is_cancel_requested:
                 self.stop_arms()
                 raise FoldAborted('cancelled: the arms were stopped where they were')
@@ -496,14 +628,14 @@ class ExecutorNode(Node):
             readings = self.in_fold.count()
             if started is not None and loop.active and replaced is None:
                 now = self.get_clock().now().nanoseconds * 1e-9 - started
-                decision = loop.decide(motion, splice_index(motion, now, self.splice_settings.lead))
+                decision = loop.decide(motion, splice_index(motion, now, loop.lead))
                 if decision is not None:
                     spliced, event, published = self.replan(loop, decision, motion, placement, started, now)
                     if spliced is not None:
                         replaced, motion = (motion, published), spliced.motion
                         monitor.follow_motion(motion)
                         eta_t = loop.switches[-1].new_eta_t
-                        deadline = start + motion.trajectory.duration + self.params['execution_margin']
+                        deadline = watched + motion.trajectory.duration + self.params['execution_margin']
             self.feedback(goal_handle, phase, progress, deviation, eta_t, loop.latest, event)
             news, seen = self.statuses.since(seen)
             for status in news:
@@ -531,7 +663,7 @@ class ExecutorNode(Node):
                     raise FoldAborted(f'the controller stopped: {status.message}')
             if started is not None:
                 tracking = max(tracking, self.check_path_tolerance(motion.trajectory, started, q, stamp))
-            if time.monotonic() > deadline:
+            if self.running.now() > deadline:
                 self.stop_arms()
                 raise FoldAborted(f'the controller was not done {self.params["execution_margin"]} s '
                                   'after the planned duration; arms stopped')
@@ -543,12 +675,17 @@ class ExecutorNode(Node):
         the strip is lifted enough to be estimated), else ''."""
         for msg in self.in_fold.since(seen)[0]:
             if msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec >= start_stamp:
-                loop.observe(Reading(msg.eta, msg.eta_min, msg.eta_max, msg.frames, time.monotonic()), phase)
-        warning = loop.stale(phase, expected)
+                loop.observe(Reading(msg.eta, msg.eta_min, msg.eta_max, msg.frames, self.running.now()), phase)
+        warning = loop.stale(phase, expected, self.running.now())
         if warning:
-            self.get_logger().warning(warning)
-            loop.notes.append(warning)
+            self.closed_loop_warning(loop, warning)
         return warning or ''
+
+    def closed_loop_warning(self, loop, note):
+        """Log ``note`` as a warning and keep it for the fold's result; ``note``."""
+        self.get_logger().warning(note)
+        loop.notes.append(note)
+        return note
 
     def replan(self, loop, decision, motion, placement, started, now):
         """Splice the decided category's trajectory onto ``motion`` and publish the rest
@@ -558,19 +695,17 @@ class ExecutorNode(Node):
         old = loop.current
         try:
             spliced = splice_motion(self.cell, placement, motion, loop.candidates[target.name], now,
-                                    self.splice_settings)
+                                    replace(self.splice_settings, lead=loop.lead))
             published = self.get_clock().now().nanoseconds * 1e-9 - started
             if published + REPLAN_GAP > spliced.splice_time:
-                raise SpliceError(f'the re-plan took until {published:.2f} s, past the splice at '
-                                  f'{spliced.splice_time:.2f} s (splice_lead {self.splice_settings.lead:g} s)')
+                note = loop.late(target.name, published - now, REPLAN_GAP, spliced.splice_time)
+                return None, self.closed_loop_warning(loop, note), None
             self.trajectory_pub.publish(joint_trajectory_msg(
                 self.cell.joint_names, remaining_trajectory(spliced.motion.trajectory, published, REPLAN_GAP)))
         except (SpliceError, TimingError, InvalidInputError) as failure:
             loop.active = False
             note = f'closed loop: re-planning for {target.name} failed ({failure}); folded on open loop'
-            self.get_logger().warning(note)
-            loop.notes.append(note)
-            return None, note, None
+            return None, self.closed_loop_warning(loop, note), None
         switch = Switch(old_eta_t=old.eta_t, new_eta_t=target.eta_t, old_category=old.name,
                         new_category=target.name, from_sample=spliced.from_sample, to_sample=spliced.to_sample,
                         time=spliced.splice_time, eta=loop.latest.eta, eta_min=loop.latest.eta_min,
@@ -595,8 +730,7 @@ class ExecutorNode(Node):
         loop.active = False
         note = (f'closed loop: the controller rejected the re-planned trajectory ({status.message}); '
                 'folding on the old one')
-        self.get_logger().warning(note)
-        loop.notes.append(note)
+        self.closed_loop_warning(loop, note)
         monitor.follow_motion(old_motion)
         return started, old_motion, switch.old_eta_t
 

@@ -138,6 +138,30 @@ def simulate_executed_fold(path, eta_m):
     return simulate_fold(path, eta_m)
 
 
+@dataclass(frozen=True)
+class TwinFold:
+    """What folding the twin gives the fake hardware: small and picklable (it comes back
+    from a worker process), the strip's shape at the end in the fold plane."""
+
+    touched: bool
+    displacement: float
+    x: np.ndarray
+    y: np.ndarray
+
+
+def fold_twin(poses, length, eta_m, samples, rotation_length, grasp_tolerance):
+    """The twin folded (eq. 9) along the recorded grasp ``poses`` (fold-plane
+    ``(x, y, theta)`` rows), on :func:`twin_fold_path`.
+
+    The fake hardware runs it in a worker process: seconds of Python numerics would
+    otherwise hold the GIL its 100 Hz controller loop needs."""
+    path = twin_fold_path(*np.array(poses).T, length, samples, rotation_length, grasp_tolerance)
+    simulation = simulate_executed_fold(path, eta_m)
+    final = simulation.states[-1]
+    return TwinFold(bool(simulation.touched), float(simulation.displacement),
+                    np.asarray(final.x, dtype=float), np.asarray(final.y, dtype=float))
+
+
 def strip_points_in_world(world_from_table, placement, x, y):
     """World points of a strip shape given in the fold plane, along the strip's
     centre line (for a marker)."""

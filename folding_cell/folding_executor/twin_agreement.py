@@ -15,19 +15,19 @@ difference
     executed-path d minus planned-path d: what the execution changed;
 simulate
     ``./folding-cell simulate`` of the plan: the trajectory planned afresh,
-    with the states it was planned through, folded by the same ``eta_m``.
-    The simulation uses those states where the strip snaps (the landing of
-    its jump); the poses alone, as the library and the planner's service hand
-    them to the cell, are folded without them, so ``planned - simulate`` is
-    what the trajectory's states change (the jump alone);
+    with the states it was planned through, folded by the same ``eta_m``; the
+    library and the planner's service hand the cell the poses alone, so
+    ``planned - simulate`` is what the states and the twin's resampling
+    change (before the strip's fall past a snap replaced the jump heuristic,
+    issue 13, the states decided where the jump landed: 2 mm for herringbone);
 sensitivity
     d of the planned path shifted rigidly by ``+-SENSITIVITY_OFFSET`` in x and
     in y, as central differences ``(d+ - d-) / (2 offset)`` [mm of d per mm of
     path]. The executed path is within about 0.4 mm of the plan; a sensitivity
-    well above 1 says d is decided by sub-millimetre detail of the path (in
-    this model: where a snap-through lands, ``simulation._jump``).
+    well above 1 would say d is decided by sub-millimetre detail of the path
+    (0.8-1.3 for the Table 1 fabrics: d follows the path, no more).
 
-Each simulation reports the snaps it jumped; one that finds no d says why.
+Each simulation reports the snaps it passed; one that finds no d says why.
 """
 
 import math
@@ -176,7 +176,7 @@ def twin_agreement_figure(output, rows=None):
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(8, 3.8))
     index = np.arange(len(rows))
-    for key, label, marker in (('simulate', './folding-cell simulate (the trajectory\'s states at a snap)', 'o'),
+    for key, label, marker in (('simulate', './folding-cell simulate of the plan', 'o'),
                                ('planned', 'twin along the planned path', 's'),
                                ('executed', 'twin along the executed path (fake hardware)', 'x')):
         ax.plot(index, [1e3 * row[key]['d_m'] for row in rows], marker, label=label,

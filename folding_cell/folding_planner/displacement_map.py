@@ -70,19 +70,26 @@ def map_trajectories(n_eta_t=22, method='bvp'):
 
 
 def _row(task):
-    """One trajectory against all materials (a worker's job): d and snaps per material."""
+    """One trajectory against all materials (a worker's job): d and snaps per material.
+
+    A ``bvp`` trajectory is shot on its own material's simulation
+    (``trajectories.stable_bvp_trajectory``): that simulation is the row's pair
+    ``eta_m = eta_t``, not run again."""
     from folding_planner.simulation import simulate_fold
-    from folding_planner.trajectories import plan_trajectory
+    from folding_planner.trajectories import DEFAULT_SAMPLES, plan_trajectory, stable_bvp_trajectory
 
     method, eta_t, etas_m, length = task
     d, snaps, errors = [], [], {}
     try:
-        trajectory = plan_trajectory(eta_t, length, method, stability=False)
+        if method == 'bvp':
+            trajectory, own = stable_bvp_trajectory(eta_t, length, DEFAULT_SAMPLES)
+        else:
+            trajectory, own = plan_trajectory(eta_t, length, method, stability=False), None
     except FoldingCellError as exc:
         return [math.nan] * len(etas_m), [-1] * len(etas_m), {'trajectory': str(exc)}
     for eta_m in etas_m:
         try:
-            result = simulate_fold(trajectory, eta_m)
+            result = own if own is not None and own.eta_m == eta_m else simulate_fold(trajectory, eta_m)
             d.append(result.displacement)
             snaps.append(len(result.snaps))
         except FoldingCellError as exc:

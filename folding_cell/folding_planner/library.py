@@ -9,8 +9,10 @@ file, and concurrent planners can share one library.
 """
 
 import json
+import multiprocessing
 import os
 import signal
+import threading
 from dataclasses import dataclass
 
 import numpy as np
@@ -85,11 +87,48 @@ class TrajectoryLibrary:
         return trajectory, False
 
 
-def ignore_interrupts():
-    """Initializer of a planning worker process: Ctrl-C and the bring-up's SIGINT
-    reach the whole process group; the node shuts its pool down, the workers
-    must not die first."""
+def init_worker():
+    """Initializer of a node's worker process (the planner's pool, the fake hardware's
+    twin).
+
+    Ctrl-C and the bring-up's SIGINT reach the whole process group; the node stops
+    its pool, the workers must not die first: they ignore SIGINT. And a worker ends
+    with its node: a node killed alone (``kill -9 PID``, the OOM killer) never stops
+    its pool, and every worker holds the pool's queue open for the others, so none
+    of them sees the queue end; measured, the workers and multiprocessing's resource
+    tracker were still running 60 s after the planner's SIGKILL. multiprocessing's
+    parent sentinel ends when the node does.
+    """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    threading.Thread(target=_end_with, args=(multiprocessing.parent_process(),),
+                     name='end with the node', daemon=True).start()
+
+
+def _end_with(parent):
+    parent.join()
+    os._exit(1)
+
+
+def stop_workers(pool, kill):
+    """Stop a node's worker pool and join it, before the node returns.
+
+    ``kill``: end the workers at once (the job they compute has nobody to go to once
+    the node stops; its future fails with ``BrokenProcessPool``), else each ends after
+    its job. The queued jobs are cancelled.
+
+    Joined here, not left to the interpreter's exit: CPython 3.12's ``_python_exit``
+    (concurrent/futures/process.py) writes to every pool's wake-up pipe that is still
+    open, without the pool's lock, while the pool's manager thread may be closing it.
+    The write then fails with EBADF, a traceback at the node's exit (CI: the fake
+    hardware, shut down without waiting, at the cell's SIGTERM), or the exit
+    deadlocks (the planner's workers killed by a SIGTERM to the process group, its
+    module docstring). A joined pool's pipe is closed, and ``_python_exit`` skips it.
+    """
+    if kill:
+        # The pool's workers are the node's only multiprocessing children.
+        for worker in multiprocessing.active_children():
+            worker.kill()
+    pool.shutdown(wait=True, cancel_futures=True)
 
 
 def plan_in_worker(root, eta_t, length, method, use_library):

@@ -11,26 +11,56 @@ the GIL); the serving thread waits on it without holding the GIL, so cached
 requests stay fast while new ones compute. Identical new requests arriving
 together share one computation. The request queue is deeper than the
 services default of 10, so a burst of requests is queued, not dropped.
+
+Every computed answer reaches the client that asked: the responses are sent by
+a :class:`folding_common.responses.ResponseDelivery` (paced so that a default
+client's reader is not flooded with the answers to others, and sent again
+while the client's reader is not matched yet).
+
+Stop: nothing waits for a plan. The interpreter's exit joins the executor's
+threads and the pool's manager thread, and both wait for every plan the pool
+has taken (two computing and one queued: 12-23 s after a SIGINT at load 8-11,
+measured); the workers ignore SIGINT (they must not die before the node stops
+its pool). So :meth:`PlannerNode.destroy_node` kills the workers when a plan is
+still being computed, cancels the queued plans and joins the pool; each request
+waiting for a plan is answered ``success = false``, "the planner stopped before
+...", while the service can still send, and the service stays ``response_linger``
+(1 s) after the last of those answers: a server that went away 10 ms after writing
+them lost both at a loaded client in 3 of 31 stops (folding_common.responses, item
+3). The pool is joined in ``destroy_node`` (``library.stop_workers``):
+left to the interpreter's exit, a pool whose workers died (SIGTERM to the
+process group kills them) deadlocked it, CPython 3.12.1's ``_python_exit``
+failing on the wake-up pipe the manager thread had just closed (EBADF) and the
+executor's weakref callback then waiting for the lock that thread held.
 """
+
+# First: malloc is configured before numpy and scipy start their threads (node_runner).
+from folding_common.node_runner import run_node
 
 import multiprocessing
 import threading
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import CancelledError, ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, qos_profile_services_default
 
 from folding_common.errors import FoldingCellError, InvalidInputError
-from folding_common.node_runner import run_node
 from folding_common.params import ParamSpec, declare_parameters
+from folding_common.qos import LATCHED, service_qos
+from folding_common.responses import (
+    RESPONSE_PARAMETERS, create_delivering_service, delivery_settings)
 from folding_interfaces.msg import FoldTrajectory
 from folding_interfaces.srv import PlanFold
 from folding_planner import model
-from folding_planner.library import TrajectoryLibrary, ignore_interrupts, plan_in_worker
+from folding_planner.library import TrajectoryLibrary, init_worker, plan_in_worker, stop_workers
 from folding_planner.trajectories import METHODS
 
 NODE_NAME = 'folding_planner'
+# [s] Ceiling, at the stop, of the wait for the requests that waited for a plan to be
+# answered (once the workers are gone their futures fail within milliseconds), and
+# again of the wait for those answers to be sent: 25 at the default pace.
+STOP_ANSWER_TIMEOUT = 1.0
 
 PARAMETERS = (
     ParamSpec('default_method', 'bvp', 'trajectory method used when a request leaves it empty',
@@ -43,14 +73,15 @@ PARAMETERS = (
     ParamSpec('use_library', True, 'answer from and add to the trajectory library'),
     ParamSpec('request_queue_depth', 256,
               'requests queued before DDS drops any (services default to 10)', min=10, max=10000),
-)
+) + RESPONSE_PARAMETERS
 
 
-def service_qos(depth):
-    """Reliable, volatile like the services default, but deep enough for bursts."""
-    return QoSProfile(history=qos_profile_services_default.history, depth=depth,
-                      reliability=qos_profile_services_default.reliability,
-                      durability=qos_profile_services_default.durability)
+class PlannerStopped(FoldingCellError):
+    """A plan request that the planner's stop left without a trajectory."""
+
+    def __init__(self, eta_t):
+        super().__init__(f'the planner stopped before the trajectory for eta_t = {eta_t:.3g} '
+                         'was planned')
 
 
 def request_problem(request, default_method):
@@ -76,13 +107,21 @@ class PlannerNode(Node):
         # rclpy's DDS threads must not be forked: workers are spawned.
         self.pool = ProcessPoolExecutor(self.params['planning_processes'],
                                         mp_context=multiprocessing.get_context('spawn'),
-                                        initializer=ignore_interrupts)
+                                        initializer=init_worker)
         self.pending = {}
         self.pending_lock = threading.Lock()
-        self.result_pub = self.create_publisher(FoldTrajectory, '~/plan_result', 10)
-        self.create_service(PlanFold, '~/plan', self.on_plan,
-                            qos_profile=service_qos(self.params['request_queue_depth']),
-                            callback_group=ReentrantCallbackGroup())
+        # Requests waiting for the pool, and whether the node is stopping (destroy_node).
+        self.waiting = 0
+        self.waiting_changed = threading.Condition(self.pending_lock)
+        self.stopping = False
+        # Latched: a plan from the library is answered within milliseconds of a
+        # fold's start, before a fold's recorder, subscribed at that start, is
+        # matched to this publisher; it then gets the plan from the history.
+        self.result_pub = self.create_publisher(FoldTrajectory, '~/plan_result', LATCHED)
+        self.service = create_delivering_service(
+            self, PlanFold, '~/plan', self.on_plan,
+            qos_profile=service_qos(self.params['request_queue_depth']),
+            callback_group=ReentrantCallbackGroup(), **delivery_settings(self.params))
 
     def plan(self, eta_t, length, method):
         """(trajectory, from_cache), sharing a computation with identical requests."""
@@ -92,17 +131,29 @@ class PlannerNode(Node):
                 return found, True
         key = (eta_t, length, method)
         with self.pending_lock:
+            if self.stopping:
+                raise PlannerStopped(eta_t)
             future = self.pending.get(key)
             created = future is None
             if created:
                 future = self.pool.submit(plan_in_worker, self.library.root, eta_t,
                                           length, method, self.params['use_library'])
                 self.pending[key] = future
-        if created:
-            # Outside the lock: a plan that is already done runs this
-            # callback at once, in this thread, and it takes the lock.
-            future.add_done_callback(lambda done: self._forget(key, done))
-        return future.result(), False
+            self.waiting += 1
+        try:
+            if created:
+                # Outside the lock: a plan that is already done runs this
+                # callback at once, in this thread, and it takes the lock.
+                future.add_done_callback(lambda done: self._forget(key, done))
+            return future.result(), False
+        except (CancelledError, BrokenProcessPool):
+            if self.stopping:
+                raise PlannerStopped(eta_t) from None
+            raise
+        finally:
+            with self.waiting_changed:
+                self.waiting -= 1
+                self.waiting_changed.notify_all()
 
     def _forget(self, key, future):
         with self.pending_lock:
@@ -137,8 +188,24 @@ class PlannerNode(Node):
         self.result_pub.publish(response.trajectory)
         return response
 
+    def stop_planning(self):
+        """Cancel the queued plans and end the workers computing one (module docstring);
+        True when every request that waited for a plan has been answered."""
+        with self.pending_lock:
+            self.stopping = True
+            computing = self.waiting > 0
+        stop_workers(self.pool, kill=computing)
+        with self.waiting_changed:
+            return self.waiting_changed.wait_for(lambda: self.waiting == 0, STOP_ANSWER_TIMEOUT)
+
     def destroy_node(self):
-        self.pool.shutdown(wait=False, cancel_futures=True)
+        if not self.stop_planning():
+            self.get_logger().warning(
+                f'{self.waiting} plan request(s) still waiting {STOP_ANSWER_TIMEOUT} s after '
+                'the planning workers were stopped')
+        # Their answers, the last ones too (5 per 0.2 s at the default pace), then
+        # response_linger for DDS to deliver them.
+        self.service.delivery.close(drain=STOP_ANSWER_TIMEOUT)
         super().destroy_node()
 
 

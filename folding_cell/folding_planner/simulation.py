@@ -218,9 +218,14 @@ def _walk(branch, conditions, eta, t_end):
     base = len(branch)
 
     def stop(new):
+        if touch_point(new) is not None:
+            # the walk ends here and the touch is bisected (``_bisect_touch``), which
+            # gives the state it reports its stability
+            branch.append(BranchPoint(None, new))
+            return True
         branch.append(BranchPoint(None, new, stability(new, clamp_conditions(new),
                                                        branch[-1].stability, branch[-1].state)))
-        return touch_point(new) is not None or not branch[-1].stable
+        return not branch[-1].stable
 
     def step_limit(steps):
         branch[-1].t = steps[-1].t
@@ -460,7 +465,10 @@ def simulate_fold(trajectory, eta_m):
 
 def _bisect_touch(conditions, before, after, eta, mesh, length):
     """The first state that touches, located between ``before`` (no touch) and ``after``
-    (touch), both ``BranchPoint``; the guess is the mean of the two."""
+    (touch), both ``BranchPoint``; the guess is the mean of the two. Only the state
+    found is reported, so only its stability is computed (its twin followed from
+    ``before``'s)."""
+    stable = before
     for _ in range(BISECTIONS):
         tm = 0.5 * (before.t + after.t)
         try:
@@ -469,10 +477,10 @@ def _bisect_touch(conditions, before, after, eta, mesh, length):
                                  length=length)
         except SolverError:
             break
-        point = BranchPoint(tm, middle, stability(middle, clamp_conditions(middle),
-                                                  before.stability, before.state))
         if touch_point(middle) is None:
-            before = point
+            before = BranchPoint(tm, middle)
         else:
-            after = point
+            after = BranchPoint(tm, middle)
+    after.stability = stability(after.state, clamp_conditions(after.state), stable.stability,
+                                stable.state)
     return after

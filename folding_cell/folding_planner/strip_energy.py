@@ -71,14 +71,13 @@ def position_conditions(conditions, n):
     Raises ``ValueError`` for a condition the energy cannot take: a moment
     (``k``) other than zero, an angle or a force at an interior node.
     """
-    rows, cols, b, clamps = [], [], [], []
+    cols, b, clamps = [], [], []
     load = np.zeros(2 * n)
     for condition in conditions:
         j = condition.node % n
         c, v = condition.component, condition.value
         end = j in (0, n - 1)
         if c in (model.X, model.Y):
-            rows.append(len(b))
             cols.append(2 * j + c)
             b.append(v)
         elif c == model.THETA and end:
@@ -92,7 +91,9 @@ def position_conditions(conditions, n):
         else:
             raise ValueError(f'point condition {model.STATE_NAMES[c]} = {v:g} at node {j} has '
                              f'no place in the energy (a moment, or an interior angle or force)')
-    A = sp.csr_matrix((np.ones(len(b)), (rows, cols)), shape=(len(b), 2 * n))
+    # one unknown per constraint: its row of A in CSR form directly
+    A = sp.csr_matrix((np.ones(len(b)), np.array(cols, dtype=np.int32),
+                       np.arange(len(b) + 1, dtype=np.int32)), shape=(len(b), 2 * n))
     return PositionConditions(A, np.array(b, dtype=float), load, tuple(clamps))
 
 
@@ -139,15 +140,13 @@ def _angle_hessian(d, r):
 def _clamp_terms(p, s, clamps):
     """Per clamp: ``(segment, phi, sign, hbar)``, ``phi = sign (theta(d) - angle)`` the
     turning angle at the clamped end, ``hbar`` the half cell it bends."""
-    d, _ = _segments(p)
-    h = np.diff(s)
     terms = []
     for end, angle in clamps:
-        segment = 0 if end == 0 else d.shape[1] - 1
-        e = np.array([[math.cos(angle)], [math.sin(angle)]])
+        segment = 0 if end == 0 else p.shape[1] - 2
+        d = (float(p[0, segment + 1] - p[0, segment]), float(p[1, segment + 1] - p[1, segment]))
         sign = 1.0 if end == 0 else -1.0
-        phi = float(sign * _angle_between(e, d[:, segment:segment + 1])[0])
-        terms.append((segment, phi, sign, 0.5 * h[segment]))
+        phi = sign * float(_angle_between((math.cos(angle), math.sin(angle)), d))
+        terms.append((segment, phi, sign, 0.5 * float(s[segment + 1] - s[segment])))
     return terms
 
 
@@ -189,44 +188,62 @@ def energy_gradient(p, s, eta, conditions):
     return grad.T.ravel() - conditions.load
 
 
-# How the second derivatives of a segment's angle enter the blocks: ``phi_i =
-# theta(d_i) - theta(d_{i-1})`` over (p_{i-1}, p_i, p_{i+1}), a segment over (p_i, p_{i+1}).
-_AFTER = np.array([[0.0, 0.0, 0.0], [0.0, 1.0, -1.0], [0.0, -1.0, 1.0]])
-_BEFORE = np.array([[1.0, -1.0, 0.0], [-1.0, 1.0, 0.0], [0.0, 0.0, 0.0]])
-_PAIR = np.array([[1.0, -1.0], [-1.0, 1.0]])
+def _pair_blocks(A):
+    """``[[A, -A], [-A, A]]`` for each ``A[..., m]`` (2, 2, m): a term in one segment's
+    vector ``d = p_{i+1} - p_i`` over its two nodes, shape (4, 4, m)."""
+    out = np.empty((4, 4) + A.shape[2:])
+    out[:2, :2] = out[2:, 2:] = A
+    out[:2, 2:] = out[2:, :2] = -A
+    return out
 
 
-def _kron_blocks(P, A):
-    """``kron(P, A[m])`` for each ``m``: ``P`` (k x k) over nodes, ``A`` (m, 2, 2)."""
-    k = P.shape[0]
-    return np.einsum('ab,mij->maibj', P, A).reshape(A.shape[0], 2 * k, 2 * k)
+def _per_segment(blocks):
+    """Blocks stored entry-major (k, k, m) as the pattern's entries, segment-major."""
+    return blocks.transpose(2, 0, 1).ravel()
 
 
 def lagrangian_hessian_entries(p, s, eta, tension, clamps):
     """Entries of the Hessian of ``E - sum_i mu_i g_i`` with ``mu_i = -T_i``, in the
     order of ``_hessian_pattern``.
 
+    Bending at node i, ``phi_i^2 / (2 eta hbar_i)`` with ``phi_i = theta(d_i) -
+    theta(d_{i-1})`` over ``(p_{i-1}, p_i, p_{i+1})``: ``(g g^T + phi_i D) / (eta
+    hbar_i)``, ``g`` the gradient of ``phi_i`` and ``D`` its Hessian, the second
+    derivatives ``P`` of ``theta(d_{i-1})`` and ``Q`` of ``theta(d_i)`` placed as
+
+        D = [[-P, P, 0], [P, Q - P, -Q], [0, -Q, Q]].
+
     ``tension`` per segment: the multiplier of ``|d_i| = h_i``; ``T_i (I - t_i t_i^T) /
     |d_i|`` on ``(p_i, p_{i+1})`` stiffens a stretched segment against turning
-    and softens a compressed one (Euler buckling lives in this term).
+    and softens a compressed one (Euler buckling lives in this term). The blocks
+    are built entry-major (each entry one array along the strip), which numpy
+    fills fastest.
     """
     h = np.diff(s)
     hbar = 0.5 * (h[:-1] + h[1:])
     d, r = _segments(p)
-    grad = _angle_gradient(d, r).T
-    hess = np.moveaxis(_angle_hessian(d, r), 2, 0)
-    ga, gb = grad[:-1], grad[1:]
-    g = np.concatenate([ga, -(ga + gb), gb], axis=1)
-    phi = turning_angles(p)
-    H = _kron_blocks(_AFTER, hess[1:]) - _kron_blocks(_BEFORE, hess[:-1])
-    bend = (g[:, :, None] * g[:, None, :] + phi[:, None, None] * H) * (1.0 / (eta * hbar))[:, None, None]
-    t = (d / r).T
-    A = (np.eye(2)[None] - t[:, :, None] * t[:, None, :]) * (tension / r)[:, None, None]
-    blocks = [bend.ravel(), _kron_blocks(_PAIR, A).ravel()]
+    grad = _angle_gradient(d, r)
+    hess = _angle_hessian(d, r)
+    g = np.concatenate([grad[:, :-1], -(grad[:, :-1] + grad[:, 1:]), grad[:, 1:]])
+    bend = g[:, None, :] * g[None, :, :]
+    phi = _angle_between(d[:, :-1], d[:, 1:])
+    P = phi * hess[:, :, :-1]
+    Q = phi * hess[:, :, 1:]
+    bend[0:2, 0:2] -= P
+    bend[0:2, 2:4] += P
+    bend[2:4, 0:2] += P
+    bend[2:4, 2:4] += Q - P
+    bend[2:4, 4:6] -= Q
+    bend[4:6, 2:4] -= Q
+    bend[4:6, 4:6] += Q
+    bend *= 1.0 / (eta * hbar)
+    t = d / r
+    A = (np.eye(2)[:, :, None] - t[:, None, :] * t[None, :, :]) * (tension / r)
+    blocks = [_per_segment(bend), _per_segment(_pair_blocks(A))]
     for segment, phi_c, sign, hb in _clamp_terms(p, s, clamps):
-        gc = sign * grad[segment]
+        gc = sign * grad[:, segment]
         gg = np.concatenate([-gc, gc])
-        blocks.append(((np.outer(gg, gg) + phi_c * sign * _kron_blocks(_PAIR, hess[segment:segment + 1])[0])
+        blocks.append(((np.outer(gg, gg) + phi_c * sign * _pair_blocks(hess[:, :, segment]))
                        / (eta * hb)).ravel())
     blocks.append(2.0 * model.CONTACT_COEFFICIENT * trapezoidal_weights(s) / p[1] ** 3)
     return np.concatenate(blocks)

@@ -4,12 +4,14 @@ It stops after ``duration`` seconds, or on SIGINT/SIGTERM; either way the bag
 is closed with its summary and rosbag2 metadata.
 """
 
+# First: malloc is configured before numpy and scipy start their threads (node_runner).
+from folding_common.node_runner import run_node
+
 import sys
 
 from rclpy.node import Node
 from rclpy.task import Future
 
-from folding_common.node_runner import run_node
 from folding_common.params import ParameterFileError, ParamSpec, declare_parameters
 from folding_recorder.errors import BagError
 from folding_recorder.recorder import DEFAULT_TOPICS, FoldRecorder, default_bag_path

@@ -25,11 +25,17 @@ class PlayResult:
     wall_time_s: float = 0.0
     per_topic: dict = field(default_factory=dict)
     interrupted: bool = False
+    # [s] per message, how long after its due time it was published (the player's clock)
+    lateness_s: list = field(default_factory=list, repr=False)
 
     def as_dict(self):
+        late = sorted(self.lateness_s)
         return {'published': self.published, 'passes': self.passes,
                 'wall_time_s': self.wall_time_s, 'per_topic': dict(self.per_topic),
-                'interrupted': self.interrupted}
+                'interrupted': self.interrupted,
+                'lateness_s': {'min': late[0], 'median': late[len(late) // 2],
+                               'p95': late[min(len(late) - 1, int(0.95 * len(late)))],
+                               'max': late[-1]} if late else None}
 
 
 class BagPlayer:
@@ -94,12 +100,14 @@ class BagPlayer:
         first = self.messages[0].log_time
         start = time.monotonic_ns()
         for index, message in enumerate(self.messages):
+            # Due from the start, not from the message before: a late one delays no other.
             due = start + (message.log_time - first) / self.rate
-            delay = (due - time.monotonic_ns()) * 1e-9
-            if delay > 0.0 and self._stop.wait(delay):
-                return
+            while (now := time.monotonic_ns()) < due:
+                if self._stop.wait((due - now) * 1e-9):
+                    return
             if self._stop.is_set():
                 return
+            result.lateness_s.append((now - due) * 1e-9)
             self.publishers[message.channel.topic].publish(message.data)
             result.published += 1
             result.per_topic[message.channel.topic] += 1

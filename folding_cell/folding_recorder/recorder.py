@@ -76,8 +76,14 @@ class FoldRecorder:
     """Records ``topics`` of the host node's graph into one bag per start/stop."""
 
     def __init__(self, node, topics=DEFAULT_TOPICS, chunk_size=8192, queue_depth=100,
-                 discovery_period=0.25):
+                 discovery_period=0.25, history=True):
+        """``history``: also record what a transient-local publisher hands a new
+        subscription from before :meth:`start` (rosbag2 does; a fold's bag, whose
+        subscriptions may be made at its start, would take an earlier fold's plan
+        or outcome for its own)."""
         self._node = node
+        self._history = history
+        self._started_ns = 0
         self.topics = tuple(_resolve(node, t) for t in topics)
         if not self.topics:
             raise BagError('no topics to record')
@@ -107,6 +113,7 @@ class FoldRecorder:
             self._writer = BagWriter(path, self._chunk_size, custom_data)
             self._channels = {}
             self._written = collections.Counter()
+            self._started_ns = self._node.get_clock().now().nanoseconds
         self._discover()
 
     def written(self, topic):
@@ -200,7 +207,9 @@ class FoldRecorder:
         # The middleware's reception time does not include executor latency,
         # which keeps replay timing close to what the publishers did.
         received = info.get('received_timestamp') or self._node.get_clock().now().nanoseconds
-        self._writer.write(self._channels[topic], data, received,
-                           info.get('source_timestamp') or 0)
+        published = info.get('source_timestamp') or 0
+        if not self._history and 0 < published < self._started_ns:
+            return
+        self._writer.write(self._channels[topic], data, received, published)
         self._written[topic] += 1
         self._written_more.notify_all()

@@ -152,10 +152,18 @@ class InFoldFit:
         ``pose_tolerance``: a pose off every trajectory, before the fold, counts alike
         for all): the categories' forward phases run within millimetres of each other
         (the more pliable, the nearer the linear lift), and one pose alone can be
-        nearer another category's path."""
+        nearer another category's path. When the pose is beside the chosen trajectory (not
+        past its forward phase, where a more pliable category's runs on), off it and on
+        another, the gripper has left the one for the other (a re-plan spliced the fold onto
+        it): the sums start again from that pose."""
         found = [(table, *table.locate(pose)) for table in self.tables]
-        self.path_distance2 += np.array([min(item[3], self.pose_tolerance) ** 2 for item in found])
+        distance2 = np.minimum([item[3] for item in found], self.pose_tolerance) ** 2
+        self.path_distance2 += distance2
         table, row, w, distance = found[int(np.argmin(self.path_distance2))]
+        if (distance > self.pose_tolerance and row + w < table.rows - 1
+                and np.min(distance2) < self.pose_tolerance ** 2):
+            self.path_distance2 = distance2
+            table, row, w, distance = found[int(np.argmin(distance2))]
         if distance > self.pose_tolerance:
             raise FrameRejected(f'gripper {1e3 * distance:.1f} mm from the nearest table trajectory '
                                 f'(eta_t = {table.eta_t:.3g}; pose_tolerance {1e3 * self.pose_tolerance:.1f} mm)')

@@ -9,6 +9,23 @@ the fold plane from the placement the executor latches for each fold. Points
 and pose are mapped into the fold plane (``strip_camera.world_to_profile``,
 ``strip_twin.fold_plane_pose``); points further than ``plane_tolerance``
 off the plane are not the strip. ``in_fold_fit`` does the rest.
+
+The pose must be known to a few hundredths of a millimetre. A strip's profile
+changes far more with the gripper's pose than with eta: on the firm
+trajectory's forward phase (eta 3e5, the fit over the whole phase, offline),
+every pose 0.5 mm off across the path moves the estimate by +16 % (in y) to
++19 % (in x), and half a sample (1.5 mm) along it to the grid's edge. So a
+frame whose two joint states are more than ``joint_state_gap`` apart is not
+used: joint states were lost (a stalled process; a reader's queue that
+overflowed) and the pose between them is a guess. Linear interpolation of the
+joints is off by about ``a dt^2 / 8``; over the firm forward phase (the
+executed joints, 20 Hz frames) it is 0 at the median, where the gripper moves
+at constant speed, and at most 0.68 mm over 100 ms, so 0.04 mm over the
+default 25 ms (one lost message of the fake hardware's 100 Hz). Measured over
+DDS before this rule: the estimator stopped for 1.2 s at a time during the
+lift fitted 90 frames at poses interpolated over 0.7 s gaps (up to 12 mm off)
+and ended 14.8 % low with the truth outside its range, the residual at the
+camera's noise (test_closed_loop_ros).
 """
 
 import collections
@@ -23,21 +40,25 @@ from folding_executor.strip_camera import world_to_profile
 from folding_executor.strip_twin import fold_plane_pose
 from material_estimator.in_fold_fit import FrameRejected, InFoldFit
 
-# Joint states kept for looking up a frame's pose: a camera frame is at most a
-# few of its periods old when it arrives.
-JOINT_STATE_BUFFER = 2.0
+# Joint states kept for looking up a frame's pose [s]: as long as the clouds the
+# estimator holds while busy (camera_queue_depth, 100: 5 s of the camera's 20 Hz),
+# so a frame that waited in that queue still finds its pose.
+JOINT_STATE_BUFFER = 5.0
 
 
 class InFoldSession:
     """``cell``/``config`` as the executor's; ``categories`` the estimator's;
-    ``fit_options`` the keyword arguments of :class:`InFoldFit` but the tables."""
+    ``fit_options`` the keyword arguments of :class:`InFoldFit` but the tables;
+    ``joint_state_gap`` [s] the longest time between the two joint states a
+    frame's pose is interpolated from (module docstring)."""
 
-    def __init__(self, cell, config, categories, fit_options, plane_tolerance):
+    def __init__(self, cell, config, categories, fit_options, plane_tolerance, joint_state_gap):
         self.cell = cell
         self.config = config
         self.categories = categories
         self.fit_options = fit_options
         self.plane_tolerance = plane_tolerance
+        self.joint_state_gap = joint_state_gap
         self.data = cell.model.createData()
         self.states = collections.deque()
         self.lock = threading.Lock()
@@ -88,6 +109,10 @@ class InFoldSession:
         if k == 0 or stamps[k] == stamp:
             return self.states[k][1]
         (t0, q0), (t1, q1) = self.states[k - 1], self.states[k]
+        if t1 - t0 > self.joint_state_gap:
+            raise FrameRejected(f'the joint states around the frame\'s stamp are {1e3 * (t1 - t0):.0f} ms '
+                                f'apart (in_fold_joint_state_gap {1e3 * self.joint_state_gap:.0f} ms): '
+                                'joint states were lost, the pose between them is not known well enough')
         return q0 + (stamp - t0) / (t1 - t0) * (q1 - q0)
 
     def frame(self, stamp, points):

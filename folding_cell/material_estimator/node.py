@@ -2,8 +2,8 @@
 (folding_interfaces/srv/EstimateMaterial).
 
 The node converts messages and calls :mod:`material_estimator.estimate`. Every
-answer is also published on ``~/estimate_result`` so that a fold's bag holds
-the estimate it was planned from.
+answer is also published, latched, on ``~/estimate_result`` so that a fold's
+bag holds the estimate it was planned from.
 
 In-fold estimate (``in_fold_session``, ``in_fold_fit``): from the strip camera's
 ``sensor_msgs/PointCloud2`` (``camera_topic``), ``/joint_states`` and the strip
@@ -15,7 +15,15 @@ start with ``warm_up``, another length when a strip of it is placed). Without
 a camera nothing is published and everything else is as before. A cloud that
 cannot be read, holds no finite point or is in another frame than
 ``camera_frame`` is ignored with a counted warning.
+
+The answers are sent by a :class:`folding_common.responses.ResponseDelivery`:
+every one reaches the client that asked, also one whose response reader matches
+late; the request queue is deeper than the services default of 10, so a burst
+of requests is queued, not dropped.
 """
+
+# First: malloc is configured before numpy and scipy start their threads (node_runner).
+from folding_common.node_runner import run_node
 
 import math
 import threading
@@ -27,10 +35,11 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState, PointCloud2
 
 from folding_common.errors import FoldingCellError
-from folding_common.node_runner import run_node
 from folding_common.params import ParamSpec, declare_parameters
 from folding_common.point_cloud import read_xyz
-from folding_common.qos import LATCHED
+from folding_common.qos import LATCHED, service_qos
+from folding_common.responses import (
+    RESPONSE_PARAMETERS, create_delivering_service, delivery_settings)
 from folding_executor.execution import load_checked_cell
 from folding_executor.placement import StripPlacement
 from folding_interfaces.msg import InFoldEstimate, MaterialEstimate
@@ -65,6 +74,10 @@ PARAMETERS = (
               'at start so the first answers are fast'),
     ParamSpec('cell_config', '', "the cell's YAML (for the gripper's pose); empty: config/cell.yaml"),
     ParamSpec('camera_topic', '/strip_camera/points', 'the strip camera (sensor_msgs/PointCloud2)'),
+    ParamSpec('camera_queue_depth', 100,
+              'clouds held while the estimator is busy: every frame of the forward phase is a '
+              'measurement of the fit, and a loaded machine stalls it for seconds '
+              "(100: 5 s of the camera's 20 Hz)", min=1, max=10000),
     ParamSpec('camera_frame', 'world', 'the frame the camera publishes in; clouds in others are ignored'),
     ParamSpec('camera_noise', 0.001, "the camera's standard deviation of a profile point [m]",
               min=1e-5, max=0.05),
@@ -79,7 +92,19 @@ PARAMETERS = (
     ParamSpec('in_fold_plane_tolerance', 0.3,
               'camera points further than this off the fold plane are not the strip [m]',
               min=1e-3, max=2.0),
-)
+    ParamSpec('in_fold_joint_state_gap', 0.025,
+              'frames whose two joint states around their stamp are further apart are not used: '
+              "joint states were lost and the gripper's pose between them is not known to the "
+              "hundredths of a millimetre the fit needs (0.025: one lost message of 100 Hz; joint "
+              'states slower than 40 Hz need about 2.5 of their periods) [s]',
+              min=1e-3, max=1.0),
+    ParamSpec('joint_state_queue_depth', 500,
+              'joint states held while the estimator is busy, as long as its clouds (500: 5 s '
+              'of 100 Hz): a stall that overflows this queue loses the poses of queued frames',
+              min=10, max=100000),
+    ParamSpec('request_queue_depth', 256,
+              'requests queued before DDS drops any (services default to 10)', min=10, max=10000),
+) + RESPONSE_PARAMETERS
 
 
 def request_error(request):
@@ -112,25 +137,30 @@ class EstimatorNode(Node):
         path = self.params['categories_file']
         self.categories = load_categories(path) if path else load_default_categories()
         self.curve_lock = threading.Lock()
-        self.result_pub = self.create_publisher(MaterialEstimate, '~/estimate_result', 10)
-        self.create_service(EstimateMaterial, '~/estimate', self.on_estimate,
-                            callback_group=ReentrantCallbackGroup())
+        # Latched, as the planner's plan_result: the answer comes at a fold's start.
+        self.result_pub = self.create_publisher(MaterialEstimate, '~/estimate_result', LATCHED)
+        self.service = create_delivering_service(
+            self, EstimateMaterial, '~/estimate', self.on_estimate,
+            qos_profile=service_qos(self.params['request_queue_depth']),
+            callback_group=ReentrantCallbackGroup(), **delivery_settings(self.params))
         config, cell = load_checked_cell(self.params['cell_config'] or None)
         self.in_fold = InFoldSession(cell, config, self.categories, dict(
             noise=self.params['camera_noise'], systematic=self.params['in_fold_systematic'],
             pose_tolerance=self.params['in_fold_pose_tolerance'],
             outlier_distance=self.params['in_fold_outlier_distance']),
-            self.params['in_fold_plane_tolerance'])
+            self.params['in_fold_plane_tolerance'], self.params['in_fold_joint_state_gap'])
         self.tables_building = set()
         self.clouds_rejected = 0
         self.in_fold_pub = self.create_publisher(InFoldEstimate, '~/in_fold_estimate', 10)
         inputs = MutuallyExclusiveCallbackGroup()
-        self.create_subscription(JointState, '/joint_states', self.on_joint_state, 50,
+        self.create_subscription(JointState, '/joint_states', self.on_joint_state,
+                                 self.params['joint_state_queue_depth'],
                                  callback_group=inputs)
         self.create_subscription(StripPlacementMsg, '/folding_executor/strip', self.on_placement,
                                  LATCHED, callback_group=inputs)
         # A frame takes milliseconds: a group of its own, so joint states keep coming.
-        self.create_subscription(PointCloud2, self.params['camera_topic'], self.on_cloud, 10,
+        self.create_subscription(PointCloud2, self.params['camera_topic'], self.on_cloud,
+                                 self.params['camera_queue_depth'],
                                  callback_group=MutuallyExclusiveCallbackGroup())
         if self.params['warm_up']:
             threading.Thread(target=self.warm_up, daemon=True).start()
@@ -245,6 +275,10 @@ class EstimatorNode(Node):
                                if found.category else f'no category: {found.note}'))
         self.result_pub.publish(response.estimate)
         return response
+
+    def destroy_node(self):
+        self.service.delivery.close()
+        super().destroy_node()
 
 
 def main(argv=None):

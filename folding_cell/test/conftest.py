@@ -1,17 +1,46 @@
 """Test-wide settings: an isolated ROS domain and cache per test session.
 
 Every pytest session picks its own ROS_DOMAIN_ID before rclpy is imported, so
-concurrent sessions (and a cell an operator runs) never see each other's nodes;
-the nodes the tests start as separate processes inherit it.
+concurrent sessions (and a cell an operator runs, on domain 0) never see each
+other's nodes; the nodes the tests start as separate processes inherit it.
+The domain is held with a lock for the session (:func:`reserve_domain`).
 """
 
+import fcntl
 import os
 import random
 import tempfile
 
 import pytest
 
-os.environ['ROS_DOMAIN_ID'] = os.environ.get('FOLDING_TEST_DOMAIN_ID') or str(random.randint(1, 100))
+# Domains a session may take: 0 is the operator's default, and 101 to 232 are
+# left to other software on this host.
+TEST_DOMAINS = range(1, 101)
+
+
+def reserve_domain(requested):
+    """The session's ROS domain: ``requested`` (FOLDING_TEST_DOMAIN_ID) or the first free
+    one of TEST_DOMAINS in a random order, held with an exclusive lock on a file of
+    the machine's temporary directory until the session's process ends (killed too).
+
+    A random pick alone gives two concurrent sessions the same domain once in 100,
+    and then one session's probe counts the other's subscriptions as its own.
+    """
+    candidates = [int(requested)] if requested else random.sample(TEST_DOMAINS, len(TEST_DOMAINS))
+    for domain in candidates:
+        lock = open(os.path.join(tempfile.gettempdir(), f'folding-cell-test-domain-{domain}.lock'), 'w')
+        try:
+            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            lock.close()
+            continue
+        return domain, lock
+    raise pytest.UsageError(f'ROS domain {requested} is taken by another test session'
+                            if requested else 'every test ROS domain (1-100) is taken by another session')
+
+
+DOMAIN, _DOMAIN_LOCK = reserve_domain(os.environ.get('FOLDING_TEST_DOMAIN_ID'))
+os.environ['ROS_DOMAIN_ID'] = str(DOMAIN)
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 os.environ.setdefault('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')
 os.environ.setdefault('MPLBACKEND', 'Agg')

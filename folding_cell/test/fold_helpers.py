@@ -1,17 +1,12 @@
 """Helpers for the reliability tests: short folds sent to a cell started as
 separate processes, over real DDS."""
 
-import math
 import time
 
 import rclpy
 
-# A short narrow strip and the circular baseline: a fold of a few seconds whose
-# path does not depend on the material. 0.25 m: every placement of
-# SHORT_PLACEMENTS times and solves (checked offline with plan_fold_motion).
-SHORT_LENGTH = 0.25
-SHORT_PLACEMENTS = {'x': (0.2, 0.4), 'y': (-0.6, -0.3), 'yaw': (math.pi / 2 - 0.3, math.pi / 2 + 0.3)}
-TWIN = {'fake_hardware': [('strip_length', repr(SHORT_LENGTH)), ('eta_m', '1000.0')]}
+# The short strip, its placements and its twin, shared with ./folding-cell soak.
+from folding_cli.soak import SHORT_LENGTH, SHORT_PLACEMENTS, TWIN, short_goal  # noqa: F401
 
 
 def _plan_fold():
@@ -28,15 +23,6 @@ def _estimate_material():
 
 PLANNER = (_plan_fold, '/folding_planner/plan')
 ESTIMATOR = (_estimate_material, '/material_estimator/estimate')
-
-
-def short_goal(x=0.3, y=-0.45, yaw=math.pi / 2, length=SHORT_LENGTH, width=0.05, eta_t=1.0e5,
-               h_m=0.0, method='circular'):
-    from folding_interfaces.action import ExecuteFold
-    from folding_interfaces.msg import StripPlacement
-
-    return ExecuteFold.Goal(strip=StripPlacement(x=x, y=y, yaw=yaw, length=length, width=width),
-                            eta_t=eta_t, h_m=h_m, method=method)
 
 
 def spin_until(node, condition, timeout, what='condition'):
@@ -93,12 +79,3 @@ class FoldProbe:
     def destroy(self):
         self.client.destroy()
         self.node.destroy_node()
-
-
-def rss_kib(pid):
-    """Resident set size of process ``pid`` [KiB] (VmRSS of /proc/PID/status)."""
-    with open(f'/proc/{pid}/status', encoding='ascii') as status:
-        for line in status:
-            if line.startswith('VmRSS:'):
-                return int(line.split()[1])
-    raise RuntimeError(f'no VmRSS for process {pid}')

@@ -7,20 +7,21 @@ import rclpy
 from folding_cli.bringup import CellProcesses
 
 
-def call(node, client, request, timeout=60.0, resend_after=10.0):
+def call(node, client, request, timeout=120.0, resend_after=None):
     """Call a service from the test's own node and wait for the answer.
 
-    rmw_fastrtps drops a response that the server sends before it has matched
-    this client's response reader (ros2/rmw_fastrtps#706), which can happen
-    to a fast service called right after discovery. The cell's services
-    answer as pure functions of the request, so a call without an answer
-    after ``resend_after`` is made again.
+    The planner and the estimator deliver every answer (folding_common.responses),
+    so a call to them is made once: a lost answer fails the test. rclpy's own
+    services (the parameter services) drop a response that the server sends
+    before it has matched this client's response reader (ros2/rmw_fastrtps#706);
+    their callers pass ``resend_after`` (they are safe to repeat).
     """
     deadline = time.monotonic() + timeout
     while True:
         future = client.call_async(request)
         left = deadline - time.monotonic()
-        rclpy.spin_until_future_complete(node, future, timeout_sec=min(resend_after, left))
+        wait = left if resend_after is None else min(resend_after, left)
+        rclpy.spin_until_future_complete(node, future, timeout_sec=wait)
         if future.done():
             return future.result()
         if time.monotonic() >= deadline:
@@ -60,7 +61,9 @@ def set_node_parameter(node, target, name, value):
     client = node.create_client(SetParameters, f'/{target}/set_parameters')
     assert client.wait_for_service(timeout_sec=10), f'no /{target}/set_parameters'
     try:
-        response = call(node, client, SetParameters.Request(parameters=[Parameter(name=name, value=typed)]))
+        # Setting a parameter to the same value again is harmless.
+        response = call(node, client, SetParameters.Request(parameters=[Parameter(name=name, value=typed)]),
+                        resend_after=10.0)
     finally:
         node.destroy_client(client)
     return response.results[0]

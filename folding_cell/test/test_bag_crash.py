@@ -1,7 +1,7 @@
 """A recorder killed with SIGKILL leaves a bag readable up to its last complete chunk.
 
 A source process publishes numbered joint states into a recorder process.
-Once the bag holds a few chunks the source is frozen, the recorder gets
+Once the bag holds a few chunks the source stops (acknowledged), the recorder gets
 SIGKILL, and the file is read with the plain ``mcap`` stream reader (the only
 mcap-python reader that needs no summary section, which a killed writer never
 writes): every message of the complete chunks must come back, gap-free, and
@@ -63,16 +63,20 @@ def test_sigkill_keeps_every_complete_chunk(tmp_path):
             if path.exists() and read_bag(path).complete_chunks >= CHUNKS_BEFORE_KILL:
                 break
             pause.wait(0.1)
-        publisher.send_signal(signal.SIGSTOP)
-        # What was published reaches the recorder (allowing for a loaded
-        # machine); only the open chunk stays in memory.
-        pause.wait(2.0)
+        # The source stops and waits until the recorder has acknowledged all it
+        # published: then only the open chunk is in the recorder's memory alone.
+        publisher.send_signal(signal.SIGUSR1)
+        published = []
+        for line in publisher.stdout:
+            if line.startswith('acknowledged'):
+                break
+            published.append(line)
         recorder.send_signal(signal.SIGKILL)
         recorder.communicate(timeout=PROCESS_TIMEOUT)
     finally:
         publisher.kill()
-        published, _ = publisher.communicate(timeout=PROCESS_TIMEOUT)
-    last_published = int(published.split()[-1])
+        publisher.communicate(timeout=PROCESS_TIMEOUT)
+    last_published = int(published[-1])
     data = path.read_bytes()
     assert recorder.returncode == -signal.SIGKILL
     assert not data.endswith(MAGIC), 'the writer was not cut short'

@@ -48,34 +48,60 @@ def probe():
     rclpy.shutdown(context=context)
 
 
-def spin_until(node, condition, timeout=PROCESS_TIMEOUT):
+def spin_until(node, condition, what, timeout=PROCESS_TIMEOUT):
     deadline = time.monotonic() + timeout
     while not condition():
-        if time.monotonic() >= deadline:
-            return False
+        assert time.monotonic() < deadline, f'{what}: not within {timeout} s'
         node.executor.spin_once(timeout_sec=0.05)
-    return True
 
 
-def spin_for(node, seconds):
-    """Keep the probe's subscriptions served while the cell moves."""
-    spin_until(node, lambda: False, timeout=seconds)
+def watch_joint_states(node):
+    """A subscription of this phase only, and the joint states it gets: created once the
+    previous cell has stopped, it can hold no joint state of that cell (one that waited
+    in an older subscription's queue once ended a sweep before it began)."""
+    from sensor_msgs.msg import JointState
+
+    states = []
+    return node.create_subscription(JointState, '/joint_states', states.append, 10), states
 
 
-def swept(states, start):
-    """Whether the last joint state has the moved joints at the end of the sweep."""
-    if not states:
-        return False
-    now = dict(zip(states[-1].name, states[-1].position))
-    return all(now[joint] - start[joint] >= SWEEP - 1e-9 for joint in MOVED)
+def at_end(state, end):
+    """Whether ``state`` has the moved joints where the sweep ends."""
+    now = dict(zip(state.name, state.position))
+    return all(abs(now[joint] - end[joint]) <= 1e-9 for joint in MOVED)
 
 
-def spin_until_swept(node, states):
-    """Spin until the cell has finished the sweep, and a little longer so that the
-    bag holds it at rest at the end; waiting by the clock failed on a loaded machine."""
-    start = dict(zip(states[-1].name, states[-1].position))
-    assert spin_until(node, lambda: swept(states, start)), 'the fake cell did not finish the sweep'
-    spin_for(node, 0.5)
+class BagOnDisk:
+    """The messages in the chunks a recorder has flushed to ``path`` so far (read again
+    only when the file has grown)."""
+
+    def __init__(self, path):
+        self.path, self.size, self.bag = path, -1, None
+
+    def messages(self, topic):
+        try:
+            size = self.path.stat().st_size
+        except FileNotFoundError:
+            return []
+        if size != self.size:
+            try:
+                self.bag = read_bag(self.path)
+            except BagError:
+                pass
+            else:
+                self.size = size
+        return [msg for _, msg in self.bag.decoded(topic)] if self.bag is not None else []
+
+    def joint_states(self):
+        return self.messages('/joint_states')
+
+
+def spin_until_recorded_at_rest(node, bag, end):
+    """Until the recorder's bag holds a joint state at the end of the sweep: its chunk is
+    flushed once a chunk's worth of joint states at rest has followed (the bag ends at
+    rest), whatever the load on the machine."""
+    spin_until(node, lambda: any(at_end(state, end) for state in bag.joint_states()),
+               'a joint state at the end of the sweep in the bag')
 
 
 def recorder_subscribed(node, topic):
@@ -83,12 +109,13 @@ def recorder_subscribed(node, topic):
                for info in node.get_subscriptions_info_by_topic(topic))
 
 
-def recorded(path, topic):
-    """Messages of ``topic`` in the chunks ``path`` has flushed so far (0 before any)."""
-    try:
-        return sum(1 for m in read_bag(path).messages if m.channel.topic == topic)
-    except (BagError, FileNotFoundError):
-        return 0
+def matched_to_all(node, publisher, topic, names):
+    """Whether ``publisher`` is matched to every subscription of ``topic`` in the graph,
+    those of nodes ``names`` among them. The graph holds a reader before the writer is
+    matched to it, so a matched count equal to the graph's proves each is matched; a
+    count alone (``>= 2``) may include a reader that is not one of ``names``."""
+    readers = node.get_subscriptions_info_by_topic(topic)
+    return names <= {r.node_name for r in readers} and publisher.get_subscription_count() == len(readers)
 
 
 def fake_cell():
@@ -133,47 +160,60 @@ def motion(bag):
     return seconds - halfway, names, positions
 
 
+def sweep_end(trajectory):
+    return dict(zip(trajectory.joint_names, trajectory.points[-1].positions))
+
+
 def test_replayed_trajectory_reproduces_joint_states(probe, tmp_path):
-    from sensor_msgs.msg import JointState
     from trajectory_msgs.msg import JointTrajectory
 
-    states = []
-    probe.create_subscription(JointState, '/joint_states', states.append, 10)
     command = probe.create_publisher(JointTrajectory, TRAJECTORY, 10)
 
     fold_path = tmp_path / 'fold.mcap'
     cell = fake_cell()
+    subscription, states = watch_joint_states(probe)
     recorder = cli('record', '--topics', '/joint_states', TRAJECTORY, '--output', str(fold_path))
     try:
-        assert spin_until(probe, lambda: states and recorder_subscribed(probe, '/joint_states'))
+        spin_until(probe, lambda: states and recorder_subscribed(probe, '/joint_states'),
+                   'joint states and the recorder subscribed to them')
         # The recorder subscribes to the command topic once this publisher appears.
-        assert spin_until(probe, lambda: command.get_subscription_count() >= 2)
+        spin_until(probe, lambda: matched_to_all(probe, command, TRAJECTORY, {'fake_hardware', 'fold_recorder'}),
+                   'the command publisher matched to the fake cell, the recorder and nothing else')
         # Discovery is not delivery: the bag must hold the cell at rest before it moves
         # (on a loaded machine its first joint state was once recorded mid-motion).
-        assert spin_until(probe, lambda: recorded(fold_path, '/joint_states') > 0)
-        command.publish(trajectory_from(states[-1]))
-        spin_until_swept(probe, states)
+        fold_bag = BagOnDisk(fold_path)
+        spin_until(probe, lambda: fold_bag.joint_states(), 'a joint state in the bag')
+        trajectory = trajectory_from(states[-1])
+        command.publish(trajectory)
+        spin_until_recorded_at_rest(probe, fold_bag, sweep_end(trajectory))
+        # A reliable sample lost on its way is sent again on the writer's next heartbeat
+        # (3 s in Fast DDS), later than the sweep's end may be recorded.
+        spin_until(probe, lambda: fold_bag.messages(TRAJECTORY), 'the trajectory in the bag')
         stop(recorder)
     finally:
         shut(cell)
+        probe.destroy_subscription(subscription)
     fold = read_bag(fold_path)
     assert fold.summary().topics[TRAJECTORY].message_count == 1
 
     replay_path = tmp_path / 'replay.mcap'
-    states.clear()
     fresh_cell = fake_cell()
+    subscription, states = watch_joint_states(probe)
     recorder = cli('record', '--topics', '/joint_states', '--output', str(replay_path))
     try:
-        assert spin_until(probe, lambda: states and recorder_subscribed(probe, '/joint_states'))
-        assert spin_until(probe, lambda: recorded(replay_path, '/joint_states') > 0)
+        spin_until(probe, lambda: states and recorder_subscribed(probe, '/joint_states'),
+                   'joint states of the fresh cell and the recorder subscribed to them')
+        replay_bag = BagOnDisk(replay_path)
+        spin_until(probe, lambda: replay_bag.joint_states(), 'a joint state in the replay bag')
         player = cli('play', str(fold_path), '--topics', TRAJECTORY,
                      '--wait-for-subscribers', '30')
         _, err = player.communicate(timeout=PROCESS_TIMEOUT)
         assert player.returncode == 0, err
-        spin_until_swept(probe, states)
+        spin_until_recorded_at_rest(probe, replay_bag, sweep_end(trajectory))
         stop(recorder)
     finally:
         shut(fresh_cell)
+        probe.destroy_subscription(subscription)
 
     t_fold, names, q_fold = motion(fold)
     t_replay, replay_names, q_replay = motion(read_bag(replay_path))

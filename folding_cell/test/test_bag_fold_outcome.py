@@ -1,10 +1,12 @@
-"""Every fold's bag holds the fold's outcome (real DDS, separate processes).
+"""Every fold's bag holds the fold's plan and outcome (real DDS, separate processes).
 
 The executor learns of the fake hardware's outcome on its own subscription and
 then closes the fold's bag; the recorder's subscription in the same node gets
 the same message on its own, and an outcome still in flight to it when the bag
 closes would be missing from the bag (seen in `make demo`: strip_marker 1,
-fold_outcome 0).
+fold_outcome 0). The plan comes at the fold's start, within milliseconds for
+the circular baseline, before the recorder's new subscriptions are matched to
+the planner (latched, it is in the bag all the same; a demo's bag had none).
 """
 
 import math
@@ -12,7 +14,7 @@ import math
 import pytest
 
 from fold_helpers import SHORT_LENGTH, FoldProbe, short_goal
-from ros_helpers import start_nodes
+from ros_helpers import call, start_nodes
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
@@ -25,12 +27,21 @@ FOLDS = 6
 def folds(tmp_path_factory):
     import rclpy
 
+    from folding_interfaces.srv import PlanFold
+
     bags = tmp_path_factory.mktemp('bags')
     cell = start_nodes('fake_hardware', 'folding_planner', 'folding_executor', overrides={
         'fake_hardware': [('strip_length', repr(SHORT_LENGTH)), ('eta_m', '1000.0')],
         'folding_executor': [('record_bags', 'true'), ('bag_dir', str(bags))]})
     rclpy.init()
     probe = FoldProbe('bag_outcome_probe')
+    # The plan in the library first: the first fold's plan is then answered at
+    # once, right after its bag's subscriptions are made (the demo's case).
+    planner = probe.node.create_client(PlanFold, '/folding_planner/plan')
+    goal = short_goal()
+    planned = call(probe.node, planner, PlanFold.Request(eta_t=goal.eta_t, length=SHORT_LENGTH,
+                                                         method=goal.method))
+    assert planned.success, planned.message
     results = [probe.fold(short_goal(), timeout=300) for _ in range(FOLDS)]
     yield results
     probe.destroy()
@@ -48,10 +59,14 @@ def test_every_folds_bag_holds_the_outcome_the_executor_reported(folds):
     for k, (status, result) in enumerate(folds):
         assert status == GoalStatus.STATUS_SUCCEEDED, result.message
         assert math.isfinite(result.displacement), result.message
-        outcomes = read_bag(result.bag_path).decoded('/fake_hardware/fold_outcome')
-        if not outcomes:
-            missing.append(k)
-            continue
-        # The bag's last outcome is the one the fold reported, not an earlier fold's.
-        assert outcomes[-1][1].displacement == result.displacement
-    assert not missing, f'folds {missing} of {FOLDS}: the bag has no fold outcome'
+        bag = read_bag(result.bag_path)
+        outcomes = bag.decoded('/fake_hardware/fold_outcome')
+        plans = bag.decoded('/folding_planner/plan_result')
+        missing += [f'fold {k}: no {what}' for what, found in (('outcome', outcomes), ('plan', plans))
+                    if not found]
+        # The fold's own, once: not an earlier fold's from a latched topic's history.
+        if outcomes:
+            assert [msg.displacement for _, msg in outcomes] == [result.displacement]
+        if plans:
+            assert [(msg.eta_t, msg.method) for _, msg in plans] == [(result.eta_t, 'circular')]
+    assert not missing, f'{FOLDS} folds: {"; ".join(missing)}'

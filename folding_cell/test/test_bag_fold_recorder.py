@@ -3,6 +3,7 @@ another thread while the host's MultiThreadedExecutor spins (as the executor's
 action callback does around each fold)."""
 
 import threading
+import time
 
 import pytest
 
@@ -23,9 +24,13 @@ def test_consecutive_bags_from_one_host_node(tmp_path):
     host = rclpy.create_node('fold_host', context=context)
     source = rclpy.create_node('fold_source', context=context)
     publisher = source.create_publisher(JointState, '/joint_states', 10)
-    counter = iter(range(10**6))
-    source.create_timer(
-        0.02, lambda: publisher.publish(JointState(position=[float(next(counter))])))
+    published = []
+
+    def publish():
+        published.append(len(published))
+        publisher.publish(JointState(position=[float(published[-1])]))
+
+    source.create_timer(0.02, publish)
     executor = MultiThreadedExecutor(num_threads=3, context=context)
     executor.add_node(host)
     executor.add_node(source)
@@ -38,11 +43,15 @@ def test_consecutive_bags_from_one_host_node(tmp_path):
     try:
         for fold in range(2):
             recorder.start(str(tmp_path / f'fold_{fold}.mcap'), custom_data={'fold': fold})
-            for _ in range(200):
-                if '/joint_states' in recorder.subscribed_topics:
-                    break
+            deadline = time.monotonic() + 60.0
+            while '/joint_states' not in recorder.subscribed_topics:
+                assert time.monotonic() < deadline, 'the recorder did not subscribe within 60 s'
                 pause.wait(0.05)
-            pause.wait(1.0)
+            # Recording while the source publishes 50 more (1 s at its 50 Hz).
+            until = len(published) + 50
+            while len(published) < until:
+                assert time.monotonic() < deadline, 'the source did not publish within 60 s'
+                pause.wait(0.05)
             summaries.append(recorder.stop())
         subscribed = recorder.subscribed_topics
     finally:
@@ -72,57 +81,100 @@ def test_consecutive_bags_from_one_host_node(tmp_path):
     assert all(set(bag.topics) == {'/joint_states'} for bag in bags)
 
 
-def test_a_message_the_host_received_is_in_the_bag_once_written(tmp_path):
+@pytest.fixture
+def host_and_source():
+    """A host node (its MultiThreadedExecutor spinning, as the executor's) and a
+    source node in another context (another DDS participant, as another
+    process), and a maker of FoldRecorders in the host."""
+    import rclpy
+    from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
+
+    from folding_recorder.recorder import FoldRecorder
+
+    contexts = rclpy.Context(), rclpy.Context()
+    for context in contexts:
+        rclpy.init(context=context)
+    host = rclpy.create_node('fold_host', context=contexts[0])
+    source = rclpy.create_node('fold_source', context=contexts[1])
+    executors = (MultiThreadedExecutor(num_threads=3, context=contexts[0]),
+                 SingleThreadedExecutor(context=contexts[1]))
+    spinners = []
+    for executor, node in zip(executors, (host, source)):
+        executor.add_node(node)
+        spinners.append(threading.Thread(target=executor.spin, daemon=True))
+        spinners[-1].start()
+    recorders = []
+
+    def make_recorder(**options):
+        recorders.append(FoldRecorder(host, **options))
+        return recorders[-1]
+
+    yield host, source, make_recorder
+    for executor, node in zip(executors, (host, source)):
+        executor.remove_node(node)
+        executor.shutdown()
+    for spinner in spinners:
+        spinner.join(timeout=10)
+    for recorder in recorders:
+        recorder.destroy()
+    for node, context in zip((host, source), contexts):
+        node.destroy_node()
+        rclpy.shutdown(context=context)
+
+
+def test_a_message_the_host_received_is_in_the_bag_once_written(host_and_source, tmp_path):
     # Issue 16: the executor closed a fold's bag as soon as its own subscription
     # had the fold outcome, and the bag could miss it: the recorder's
     # subscription gets the message separately and later. Here the publisher
     # appears only after the bag started and the recorder looks for publishers
     # every 2 s, so the host has the message long before the recorder has
-    # even subscribed; stopping then would lose it. wait_written holds the bag
-    # open until the recorder has written what the host received.
-    import rclpy
-    from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
-
+    # even subscribed; stopping then lost it (the bag was empty). wait_written
+    # holds the bag open until the recorder has written what the host received.
     from folding_common.qos import LATCHED
     from folding_interfaces.msg import FoldOutcome
-    from folding_recorder.recorder import FoldRecorder
 
+    host, source, make_recorder = host_and_source
     topic = '/fold_host_test/outcome'
-    host_context, source_context = rclpy.Context(), rclpy.Context()
-    rclpy.init(context=host_context)
-    rclpy.init(context=source_context)
-    host = rclpy.create_node('fold_host', context=host_context)
-    source = rclpy.create_node('fold_source', context=source_context)
     received = threading.Event()
     host.create_subscription(FoldOutcome, topic, lambda _msg: received.set(), LATCHED)
-    executor = MultiThreadedExecutor(num_threads=3, context=host_context)
-    executor.add_node(host)
-    spinner = threading.Thread(target=executor.spin, daemon=True)
-    spinner.start()
-    source_executor = SingleThreadedExecutor(context=source_context)
-    source_executor.add_node(source)
-    source_spinner = threading.Thread(target=source_executor.spin, daemon=True)
-    source_spinner.start()
-    recorder = FoldRecorder(host, topics=[topic], discovery_period=2.0)
-    try:
-        recorder.start(str(tmp_path / 'fold.mcap'))
-        source.create_publisher(FoldOutcome, topic, LATCHED).publish(FoldOutcome(displacement=0.0042))
-        assert received.wait(60.0), 'the host never received the outcome'
-        assert recorder.wait_written(topic, 1, timeout=60.0), 'the recorder never wrote the outcome'
-        summary = recorder.stop()
-        assert not recorder.wait_written(topic, 1, timeout=0.1)
-    finally:
-        executor.remove_node(host)
-        source_executor.remove_node(source)
-        executor.shutdown()
-        source_executor.shutdown()
-        spinner.join(timeout=10)
-        source_spinner.join(timeout=10)
-        recorder.destroy()
-        host.destroy_node()
-        source.destroy_node()
-        rclpy.shutdown(context=host_context)
-        rclpy.shutdown(context=source_context)
-
+    recorder = make_recorder(topics=[topic], discovery_period=2.0)
+    recorder.start(str(tmp_path / 'fold.mcap'))
+    source.create_publisher(FoldOutcome, topic, LATCHED).publish(FoldOutcome(displacement=0.0042))
+    assert received.wait(60.0), 'the host never received the outcome'
+    assert recorder.wait_written(topic, 1, timeout=60.0), 'the recorder never wrote the outcome'
+    summary = recorder.stop()
+    assert not recorder.wait_written(topic, 1, timeout=0.1)
     outcomes = read_bag(summary.path).decoded(topic)
     assert [msg.displacement for _, msg in outcomes] == [0.0042]
+
+
+def test_a_fold_bag_holds_what_a_latched_topic_publishes_at_its_start_not_before(host_and_source,
+                                                                                 tmp_path):
+    # Issue 16: a plan from the library is published milliseconds after the fold's
+    # bag starts, before the recorder's subscription (made at that start) is
+    # matched to the planner's publisher; published volatile, it was lost (a
+    # demo's bag without its plan; a volatile publisher here: never written
+    # within 60 s). Latched, the subscription gets it from the publisher's
+    # history once matched. A fold's recorder (history=False) leaves out what
+    # that history holds from before the start: an earlier fold's plan (with
+    # history: both).
+    from folding_common.qos import LATCHED
+    from folding_interfaces.msg import FoldTrajectory
+
+    host, source, make_recorder = host_and_source
+    topic = '/fold_host_test/plan_result'
+    publisher = source.create_publisher(FoldTrajectory, topic, LATCHED)
+    publisher.publish(FoldTrajectory(eta_t=7.2e4, method='bvp'))
+    recorder = make_recorder(topics=[topic], discovery_period=0.05, history=False)
+    pause = threading.Event()
+    # The host's graph must know the publisher for the start to subscribe.
+    for _ in range(1200):
+        if host.get_publishers_info_by_topic(topic):
+            break
+        pause.wait(0.05)
+    recorder.start(str(tmp_path / 'fold.mcap'))
+    assert topic in recorder.subscribed_topics
+    publisher.publish(FoldTrajectory(eta_t=1e5, method='bvp'))
+    assert recorder.wait_written(topic, 1, timeout=60.0), 'the recorder never wrote the plan'
+    summary = recorder.stop()
+    assert [msg.eta_t for _, msg in read_bag(summary.path).decoded(topic)] == [1e5]

@@ -113,9 +113,13 @@ def test_sigterm_stops_the_cell_without_tracebacks_or_orphans(bringup, rclpy_nod
     assert bringup.process.returncode == 0, output
     assert 'Traceback' not in output
     assert 'bringup: stopped' in output
-    time.sleep(0.5)
+    # The bring-up waited for its nodes; their own worker processes end with them.
+    deadline = time.monotonic() + 30.0
     alive = [p for p in pids if os.path.exists(f'/proc/{p}') and _not_zombie(p)]
-    assert not alive, f'orphaned processes: {alive}'
+    while alive and time.monotonic() < deadline:
+        time.sleep(0.1)
+        alive = [p for p in alive if os.path.exists(f'/proc/{p}') and _not_zombie(p)]
+    assert not alive, f'orphaned processes after 30 s: {alive}'
     leftover = subprocess.run(['pgrep', '-f', f'{ROOT}/install/lib/folding_cell/'],
                               capture_output=True, text=True).stdout.split()
     assert not [p for p in leftover if _child_of_test_session(int(p))]

@@ -5,9 +5,13 @@ strip camera, the in-fold estimator and the executor's re-plan.
   forward phase, for eta_m = 5e4, 1e5, 3e5 (camera noise on, 1 mm);
 - bad clouds (NaN points, empty, another frame, too short) are ignored and
   counted, the estimate goes on;
+- an estimator stalled during the lift does not fit the frames whose joint
+  states were lost, and still holds the truth;
 - a closed-loop fold whose initial category is wrong (the firm trajectory,
   eta_t = 1e5, for a strip of 3e5) lands closer than the open-loop fold of
   the same strip, after one re-plan to the pliable category;
+- a re-plan that reaches the controller after its splice is planned again
+  with a longer lead, and the fold still switches;
 - a camera that stops publishing leaves a closed-loop fold open loop with a
   warning, not aborted.
 
@@ -148,16 +152,27 @@ def test_the_in_fold_estimate_holds_the_twins_material_at_the_end_of_the_forward
     probe = cell.get(eta_m)
     sent = 0
     injecting = eta_m == FIRM
+    before = len(probe.estimates)
+    if injecting:
+        # A cloud published before the estimator's reader is matched is lost (discovery
+        # takes seconds on a loaded machine).
+        spin_until(probe.node, lambda: probe.clouds.get_subscription_count() > 0, 60,
+                   "the estimator's subscription to the probe's clouds")
+
+    def counted():
+        return probe.estimates[-1].clouds_rejected if len(probe.estimates) > before else 0
 
     def until(feedbacks):
         nonlocal sent
-        # Bad clouds among the camera's good ones while the strip is lifted.
-        if injecting and sent < 12 and feedbacks and feedbacks[-1].phase == 'forward':
+        # Bad clouds among the camera's good ones while the strip is lifted, each once the
+        # estimator has counted the one before: twelve at the feedback's 100 Hz came in a
+        # burst that overflowed its queue on a loaded machine.
+        if injecting and sent < 12 and counted() == sent and feedbacks \
+                and feedbacks[-1].phase == 'forward':
             probe.clouds.publish(bad_clouds()[sent % 4])
             sent += 1
         return past_forward(feedbacks)
 
-    before = len(probe.estimates)
     handle, _ = probe.fold_with_feedback(fold_goal(), until=until)
     handle.cancel_goal_async()
     probe.result(handle)
@@ -173,7 +188,53 @@ def test_the_in_fold_estimate_holds_the_twins_material_at_the_end_of_the_forward
     # The residual is the camera's noise (1 mm, fake_hardware.yaml), not a misfit.
     assert 0.7e-3 < last.residual < 1.5e-3
     if injecting:
-        assert last.clouds_rejected == sent == 12
+        assert last.clouds_rejected == sent == 12, \
+            f'{sent} bad clouds sent before the forward phase ended, {last.clouds_rejected} counted'
+
+
+def test_an_estimator_stalled_during_the_lift_fits_no_frame_whose_pose_was_lost(cell):
+    """The estimator's process stopped (SIGSTOP) for 1.2 s in every 1.8 s of the forward phase.
+    Its readers take what came meanwhile when it goes on, the newest ``depth`` of each topic:
+    with 50 joint states (0.5 s) and 100 clouds (5 s), the clouds of a stall's first 0.7 s
+    fell between joint states 0.7 s apart. Fitted at poses interpolated over that gap (up to
+    12 mm off) they took the estimate 14.8 % low, the truth outside its range and the
+    residual at the camera's noise, as under CI's load (-5.4 %). Now the joint states are
+    kept as long as the clouds (joint_state_queue_depth), and a frame between joint states
+    further apart is not fitted (in_fold_joint_state_gap): the estimate holds the truth."""
+    import os
+    import signal
+    import time
+
+    probe = cell.get(3.0e5)
+    estimator = cell.processes.processes['material_estimator'].pid
+    before = len(probe.estimates)
+    stalls = []
+
+    def until(feedbacks):
+        forward = feedbacks and feedbacks[-1].phase == 'forward'
+        if forward and (not stalls or time.monotonic() - stalls[-1] > 0.6):
+            os.killpg(estimator, signal.SIGSTOP)
+            try:
+                time.sleep(1.2)  # the stall's length, not a wait for an event
+            finally:
+                os.killpg(estimator, signal.SIGCONT)
+            stalls.append(time.monotonic())
+        return past_forward(feedbacks)
+
+    handle, _ = probe.fold_with_feedback(fold_goal(), until=until)
+    handle.cancel_goal_async()
+    probe.result(handle)
+    estimates = probe.estimates[before:]
+    # The forward phase lasts 12 s past the clamp (a 1 m strip, the firm bvp trajectory).
+    assert len(stalls) >= 5, f'{len(stalls)} stalls before the forward phase ended'
+    last = estimates[-1]
+    print(f'\nstalled {len(stalls)} x 1.2 s: in-fold {last.eta:.4g} [{last.eta_min:.4g}, {last.eta_max:.4g}] '
+          f'({100 * (last.eta / 3.0e5 - 1):+.1f} %), {last.frames} frames used, '
+          f'{last.frames_rejected} rejected')
+    assert last.eta_min <= 3.0e5 <= last.eta_max
+    assert last.trajectory_eta_t == FIRM
+    # The residual is the camera's noise (1 mm, fake_hardware.yaml), not a misfit.
+    assert 0.7e-3 < last.residual < 1.5e-3
 
 
 def test_a_closed_loop_fold_of_the_wrong_category_lands_closer_than_the_open_loop_one(cell):
@@ -197,6 +258,34 @@ def test_a_closed_loop_fold_of_the_wrong_category_lands_closer_than_the_open_loo
     phases = [f.phase for f in feedbacks if f.eta_t == PLIABLE]
     assert phases[0] == 'forward' and phases[-1] == 'backward_b'
     assert closed_result.in_fold_eta_min <= 3.0e5 <= closed_result.in_fold_eta_max
+
+
+def test_a_re_plan_that_misses_its_splice_is_planned_again_with_a_longer_lead(cell):
+    import yaml
+    from action_msgs.msg import GoalStatus
+
+    from folding_common.paths import config_path
+
+    probe = cell.get(3.0e5)
+    with open(config_path('executor.yaml')) as f:
+        lead = yaml.safe_load(f)['folding_executor']['ros__parameters']['splice_lead']
+    refused = set_node_parameter(probe.node, 'folding_executor', 'splice_duration', 1.0)
+    assert not refused.successful and 'read at start only' in refused.reason
+    # Shorter than the 40 ms a re-planned trajectory is given to reach the controller
+    # (folding_executor.node.REPLAN_GAP): every first attempt misses its splice, as one
+    # did under CI's load with the 150 ms default.
+    assert set_node_parameter(probe.node, 'folding_executor', 'splice_lead', 0.02).successful
+    try:
+        status, result, feedbacks = probe.fold_with_feedback(fold_goal(closed_loop=True))
+    finally:
+        assert set_node_parameter(probe.node, 'folding_executor', 'splice_lead', lead).successful
+    assert status == GoalStatus.STATUS_SUCCEEDED, result.message
+    assert 'past its splice' in result.message and 'planning it again' in result.message
+    assert 'folded on open loop' not in result.message
+    [switch] = result.switches
+    assert (switch.old_eta_t, switch.new_eta_t) == (FIRM, PLIABLE)
+    phases = [f.phase for f in feedbacks if f.eta_t == PLIABLE]
+    assert phases[0] == 'forward' and phases[-1] == 'backward_b'
 
 
 def test_a_camera_that_stops_leaves_the_fold_open_loop_with_a_warning(cell):

@@ -48,12 +48,12 @@ def probe(cell_nodes):
     rclpy.shutdown()
 
 
-def spin_until(node, condition, timeout):
+def spin_until(node, condition, timeout, what):
     import rclpy
 
     deadline = time.monotonic() + timeout
     while not condition():
-        assert time.monotonic() < deadline, 'timed out'
+        assert time.monotonic() < deadline, f'{what}: not within {timeout} s'
         rclpy.spin_once(node, timeout_sec=0.05)
 
 
@@ -77,10 +77,10 @@ def send(probe, goal, cancel_in_phase=None):
     handle = send_goal(node, client, goal, on_feedback, timeout=30.0)
     assert handle.accepted
     if cancel_in_phase is not None:
-        spin_until(node, lambda: cancel_in_phase in phases, 120)
+        spin_until(node, lambda: cancel_in_phase in phases, 120, f'feedback phase {cancel_in_phase}')
         handle.cancel_goal_async()
     done = handle.get_result_async()
-    spin_until(node, done.done, 180)
+    spin_until(node, done.done, 180, 'the fold result')
     return done.result().status, done.result().result, phases
 
 
@@ -102,7 +102,7 @@ def test_fold_succeeds_and_ends_with_the_edge_on_the_fixed_edge(probe):
     config = load_cell_config()
     cell = build_cell(config)
     count = len(seen['states'])
-    spin_until(node, lambda: len(seen['states']) > count, 10)
+    spin_until(node, lambda: len(seen['states']) > count, 30, 'a joint state after the fold')
     state = seen['states'][-1]
     q = np.array([state.position[list(state.name).index(name)] for name in cell.joint_names])
     edge = cell.world_from_table.actInv(grasp_poses_of(cell, q)['r1']).translation
@@ -150,9 +150,10 @@ def test_cancelled_fold_stops_the_arms_where_they_are(probe):
     assert status == GoalStatus.STATUS_CANCELED
     assert 'cancelled' in result.message
     # The stop is an empty trajectory; after it the joints hold still.
-    spin_until(node, lambda: len(seen['trajectories'][-1].points) == 0, 10)
+    spin_until(node, lambda: len(seen['trajectories'][-1].points) == 0, 30,
+               'the empty trajectory that stops the arms')
     # Joint states already on their way when the stop arrived are skipped.
     count = len(seen['states'])
-    spin_until(node, lambda: len(seen['states']) >= count + 60, 10)
+    spin_until(node, lambda: len(seen['states']) >= count + 60, 30, '60 joint states after the stop')
     held = [s.position for s in seen['states'][count + 30:]]
     np.testing.assert_array_equal(held[0], held[-1])

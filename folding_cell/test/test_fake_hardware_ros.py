@@ -41,19 +41,19 @@ def probe(fake_hardware):
     rclpy.shutdown()
 
 
-def spin_until(node, condition, timeout=30.0):
+def spin_until(node, condition, what, timeout=30.0):
     import rclpy
 
     deadline = time.monotonic() + timeout
     while not condition():
-        assert time.monotonic() < deadline, 'timed out waiting for the fake hardware'
+        assert time.monotonic() < deadline, f'{what}: not within {timeout} s'
         rclpy.spin_once(node, timeout_sec=0.05)
 
 
 def latest_state(probe):
     node, _, seen = probe
     count = len(seen['states'])
-    spin_until(node, lambda: len(seen['states']) > count)
+    spin_until(node, lambda: len(seen['states']) > count, 'a new joint state')
     return seen['states'][-1]
 
 
@@ -64,7 +64,8 @@ def send(probe, names, points):
     from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
     node, publisher, seen = probe
-    spin_until(node, lambda: publisher.get_subscription_count() > 0)
+    spin_until(node, lambda: publisher.get_subscription_count() > 0,
+               'the fake hardware subscribed to the command topic')
     msg = JointTrajectory(joint_names=list(names))
     for t, positions, velocities in points:
         msg.points.append(JointTrajectoryPoint(
@@ -72,20 +73,23 @@ def send(probe, names, points):
             time_from_start=Duration(sec=int(t), nanosec=int(round((t % 1) * 1e9)))))
     count = len(seen['status'])
     publisher.publish(msg)
-    spin_until(node, lambda: len(seen['status']) > count)
+    spin_until(node, lambda: len(seen['status']) > count, 'the controller status')
     return seen['status'][count]
 
 
 def test_joint_states_for_both_arms_at_50_hz_or_more(probe):
     node, _, seen = probe
-    spin_until(node, lambda: len(seen['states']) >= 20)
+    spin_until(node, lambda: len(seen['states']) >= 20, '20 joint states')
     states = seen['states'][-20:]
     assert list(states[0].name) == [f'{arm}_{joint}' for arm in ('r1', 'r2') for joint in (
         'shoulder_pan_joint', 'shoulder_lift_joint', 'elbow_joint',
         'wrist_1_joint', 'wrist_2_joint', 'wrist_3_joint')]
-    stamps = [s.header.stamp.sec + 1e-9 * s.header.stamp.nanosec for s in states]
-    # Stamps, not arrival times: the rate the node claims is what counts.
-    assert (stamps[-1] - stamps[0]) / (len(stamps) - 1) <= 1 / 50
+    stamps = np.array([s.header.stamp.sec + 1e-9 * s.header.stamp.nanosec for s in states])
+    # Stamps, not arrival times: the rate the node claims is what counts. The intervals
+    # tell a stall (one long gap) from a slow timer (all long) or a second publisher
+    # (negative ones).
+    intervals = np.diff(stamps)
+    assert intervals.mean() <= 1 / 50, f'intervals between the states [ms]: {np.round(1e3 * intervals, 1)}'
 
 
 def test_malformed_trajectory_is_rejected_and_the_arms_hold(probe):
@@ -102,7 +106,8 @@ def test_trajectory_is_followed_and_an_empty_one_stops_it(probe):
     start = np.array(latest_state(probe).position)
     status = send(probe, ['r1_shoulder_pan_joint'], [(4.0, [start[0] + 0.4], [0.0])])
     assert status.state == 'executing'
-    spin_until(node, lambda: seen['states'][-1].position[0] > start[0] + 0.05)
+    spin_until(node, lambda: seen['states'][-1].position[0] > start[0] + 0.05,
+               'the joint moving')
     status = send(probe, [], [])
     assert status.state == 'holding'
     stopped = np.array(latest_state(probe).position)
@@ -111,3 +116,27 @@ def test_trajectory_is_followed_and_an_empty_one_stops_it(probe):
         held = latest_state(probe)
         np.testing.assert_array_equal(held.position, stopped)
         assert max(abs(v) for v in held.velocity) == 0.0
+
+
+def test_a_placement_that_comes_after_its_trajectory_still_gives_an_outcome(probe):
+    """The strip's placement and the trajectory are two topics with no order between them:
+    a placement that arrives while the trajectory runs starts the recorded path at the
+    trajectory's start, and the twin's outcome comes (here a clear refusal: this motion
+    never takes hold of the strip's edge). Before, such a fold had no outcome at all."""
+    from folding_cli.fold_client import default_placement
+    from folding_common.qos import LATCHED
+    from folding_interfaces.msg import FoldOutcome, StripPlacement
+
+    node, _, _ = probe
+    outcomes = []
+    node.create_subscription(FoldOutcome, '/fake_hardware/fold_outcome', outcomes.append, LATCHED)
+    placement = node.create_publisher(StripPlacement, '/folding_executor/strip', LATCHED)
+    spin_until(node, lambda: placement.get_subscription_count() > 0,
+               'the fake hardware subscribed to the placement')
+    start = np.array(latest_state(probe).position)
+    status = send(probe, ['r1_shoulder_pan_joint'], [(1.0, [start[0] + 0.1], [0.0])])
+    assert status.state == 'executing'
+    placement.publish(StripPlacement(**{k: float(v) for k, v in default_placement().items()}))
+    spin_until(node, lambda: outcomes, 'the fold outcome', timeout=60.0)
+    assert not outcomes[-1].valid
+    assert outcomes[-1].message == 'the twin could not fold: the gripper never held the flat strip at its edge'

@@ -152,13 +152,13 @@ TABLE_1 = [
 
 @pytest.fixture(scope='module')
 def category_folds(cell, config):
-    """``{eta_t: (planned poses, executed poses)}`` of the four categories' bvp trajectories."""
+    """``{eta_t: (trajectory, executed poses)}`` of the four categories' bvp trajectories."""
     from folding_planner.trajectories import plan_trajectory
 
     folds = {}
     for eta_t in sorted({row[2] for row in TABLE_1}):
         planned = plan_trajectory(eta_t, 1.0, 'bvp')
-        folds[eta_t] = ((planned.x, planned.y, planned.theta), mock_executed_path(cell, config, planned))
+        folds[eta_t] = (planned, mock_executed_path(cell, config, planned))
     return folds
 
 
@@ -167,15 +167,21 @@ def category_folds(cell, config):
 def test_twin_on_the_executed_path_agrees_with_the_offline_simulation_of_the_plan(
         category_folds, name, eta_m, eta_t):
     # Issue 16: the twin's d along the executed path (0.24-0.43 mm from the plan)
-    # equals, within 0.3 mm, the offline simulation of the plan by the twin's
-    # processing, for each Table 1 fabric folded with its category's trajectory;
-    # each passes a snap, the strip's drop onto the table (issue 13: the fall lands
-    # where the strip does on both paths, where the jump heuristic it replaced did not)
+    # equals, within 0.3 mm, the offline simulation of the plan, for each Table 1
+    # fabric folded with its category's trajectory: the twin's processing of the
+    # planned poses, and ./folding-cell simulate of the plan (its states at hand).
+    # Each passes a snap, the strip's drop onto the table (issue 13: the fall lands
+    # where the strip does on both paths, where the jump heuristic it replaced did not).
+    from folding_planner.simulation import simulate_fold
 
     planned, executed = category_folds[eta_t]
     twin = dict(eta_m=eta_m, length=1.0, samples=400, rotation_length=0.1, grasp_tolerance=2e-3)
-    on_plan, on_execution = twin_displacement(planned, **twin), twin_displacement(executed, **twin)
+    on_plan = twin_displacement((planned.x, planned.y, planned.theta), **twin)
+    on_execution = twin_displacement(executed, **twin)
+    offline = simulate_fold(planned, eta_m)
+    assert offline.touched
     assert abs(on_execution['d_m'] - on_plan['d_m']) <= 0.3e-3, (on_plan, on_execution)
+    assert abs(on_execution['d_m'] - offline.displacement) <= 0.3e-3, (on_execution, offline.displacement)
 
 
 def test_strip_shape_maps_back_onto_the_fold_plane(cell):

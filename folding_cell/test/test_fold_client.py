@@ -45,12 +45,14 @@ def lossy_server(shows_goals):
     node.create_publisher(ExecuteFold.Impl.FeedbackMessage, f'{ACTION}/_action/feedback', 10)
     received, stopping = [], threading.Event()
 
+    def show(goal_id, status):
+        info = GoalInfo(goal_id=goal_id, stamp=node.get_clock().now().to_msg())
+        statuses.publish(GoalStatusArray(status_list=[GoalStatus(goal_info=info, status=status)]))
+
     def on_goal(request, response):
         received.append(bytes(request.goal_id.uuid))
         if shows_goals:
-            info = GoalInfo(goal_id=request.goal_id, stamp=node.get_clock().now().to_msg())
-            statuses.publish(GoalStatusArray(status_list=[
-                GoalStatus(goal_info=info, status=GoalStatus.STATUS_EXECUTING)]))
+            show(request.goal_id, GoalStatus.STATUS_EXECUTING)
         # The response that rmw_fastrtps would have dropped: none before the stop.
         stopping.wait()
         return response
@@ -73,7 +75,7 @@ def lossy_server(shows_goals):
         spinner.join(timeout=10)
         node.destroy_node()
 
-    return received, stop
+    return received, stop, show
 
 
 def client_of_server():
@@ -95,22 +97,31 @@ def fold_goal():
 
 
 @pytest.mark.usefixtures('ros')
-def test_a_goal_whose_acceptance_was_lost_is_found_in_the_statuses():
-    received, stop = lossy_server(shows_goals=True)
+def test_a_goal_whose_acceptance_was_lost_is_found_in_the_statuses_and_followed():
+    from action_msgs.msg import GoalStatus
+
+    from fold_helpers import spin_until
+
+    received, stop, show = lossy_server(shows_goals=True)
     node, client = client_of_server()
     try:
         handle = send_goal(node, client, fold_goal(), timeout=20.0, response_wait=0.5)
+        assert handle.accepted
+        # The goal's later statuses reach the handle found in the statuses, as they do
+        # a handle made from an acceptance (the operator's wait for the result reads it).
+        show(handle.goal_id, GoalStatus.STATUS_SUCCEEDED)
+        spin_until(node, lambda: handle.status == GoalStatus.STATUS_SUCCEEDED, 20,
+                   f'the goal\'s status SUCCEEDED on its handle (status {handle.status})')
     finally:
         client.destroy()
         node.destroy_node()
         stop()
-    assert handle.accepted
     assert received == [bytes(handle.goal_id.uuid)]
 
 
 @pytest.mark.usefixtures('ros')
 def test_a_goal_neither_answered_nor_shown_times_out_with_a_clear_error():
-    received, stop = lossy_server(shows_goals=False)
+    received, stop, _show = lossy_server(shows_goals=False)
     node, client = client_of_server()
     try:
         with pytest.raises(FoldClientError, match='waiting for goal acceptance'):

@@ -122,3 +122,64 @@ def test_tables_are_stored_and_loaded_unchanged(table, tmp_path):
     assert loaded.eta_t == table.eta_t and loaded.first_sample == table.first_sample
     np.testing.assert_array_equal(loaded.profiles, table.profiles)
     assert load_table(str(tmp_path / 'missing.npz')) is None
+
+
+def test_after_a_splice_the_frames_are_fitted_on_the_trajectory_the_gripper_follows(firm, table):
+    """A re-plan splices the fold onto another category's trajectory: the frames after it
+    are located on that one, though the poses before it all lay on the first."""
+    pliable = plan_trajectory(5.2e5, 1.0, 'bvp')
+    fit = InFoldFit([table, build_table(pliable, grid(5e4, 5e5, 8))], noise=1e-3,
+                    systematic=0.0, pose_tolerance=1e-3, outlier_distance=0.02)
+    forward_end = table.first_sample + table.rows - 1
+    splice = forward_end // 3
+    rng = np.random.default_rng(0)
+    strip = ClampedStrip(3e5, 1.0)
+    located, rejected = [], 0
+    for trajectory, start, end in ((firm, 0.0, splice), (pliable, splice, forward_end - 2)):
+        poses = (trajectory.x, trajectory.y, trajectory.theta)
+        for t in np.arange(start, end, 0.7):
+            pose = np.array(pose_at(*poses, t))
+            state = strip.step_to(pose)
+            points = observe_profile(state.s, state.x, state.y, pose[:2], CAMERA, rng)
+            try:
+                located.append((trajectory.eta_t, fit.update(points, pose).trajectory_eta_t))
+            except FrameRejected:
+                rejected += 1
+    after = [on for followed, on in located if followed == pliable.eta_t]
+    # Measured: all 175 frames after the splice are used; 119 were while the sums over every
+    # pose so far still chose the firm table (the rejections of a wrong choice).
+    assert len(after) > 0.9 * len(np.arange(splice, forward_end - 2, 0.7))
+    assert set(after) == {pliable.eta_t}
+    assert {on for followed, on in located if followed == firm.eta_t} == {firm.eta_t}
+    # Past the firm forward phase the medium one's runs on beside it: no switch there.
+    medium = build_table(plan_trajectory(1.9e5, 1.0, 'bvp'), grid(5e4, 5e5, 8))
+    fit = InFoldFit([table, medium], noise=1e-3, systematic=0.0, pose_tolerance=1e-3,
+                    outlier_distance=0.02)
+    on = set()
+    for points, pose in frames(firm, 1e5, CAMERA, 0, end=forward_end + 30):
+        try:
+            on.add(fit.update(points, pose).trajectory_eta_t)
+        except FrameRejected:
+            continue
+    assert on == {firm.eta_t}
+
+
+def test_a_frame_between_joint_states_further_apart_than_the_gap_is_not_used():
+    """in_fold_session: a frame's pose is interpolated between the two joint states
+    around its stamp, but not across lost ones (its docstring: the fit needs the pose to
+    hundredths of a millimetre)."""
+    from folding_executor.execution import load_checked_cell
+    from material_estimator.categories import load_default_categories
+    from material_estimator.in_fold_session import InFoldSession
+
+    config, cell = load_checked_cell(None)
+    session = InFoldSession(cell, config, load_default_categories(), {}, plane_tolerance=0.3,
+                            joint_state_gap=0.025)
+    q = np.ones(len(cell.joint_names))
+    # 100 Hz (the fake hardware's publish_rate), then 480 ms lost.
+    for stamp in (0.0, 0.01, 0.02, 0.5, 0.51):
+        session.joint_state(stamp, stamp * q)
+    np.testing.assert_allclose(session.joints_at(0.015), 0.015 * q)
+    np.testing.assert_allclose(session.joints_at(0.5), 0.5 * q)
+    with pytest.raises(FrameRejected, match='480 ms apart'):
+        session.joints_at(0.3)

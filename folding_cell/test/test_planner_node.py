@@ -15,7 +15,7 @@ pytestmark = pytest.mark.ros
 def planner():
     from folding_interfaces.srv import PlanFold
 
-    from folding_planner.node import service_qos
+    from folding_common.qos import service_qos
 
     # The client's response queue must hold a burst of answers, as the server's does.
     yield from serve('folding_planner', PlanFold, '/folding_planner/plan', 'planner_probe',

@@ -11,7 +11,7 @@ from ros_helpers import start_nodes
 pytestmark = pytest.mark.ros
 
 # A hang guard, not a speed requirement: the executor gives up after its
-# service_wait (2 s); the figure is printed.
+# service_wait (10 s); the figure is printed.
 HANG_GUARD = 30.0
 
 
@@ -37,11 +37,21 @@ def test_a_fold_fails_fast_naming_the_missing_service(probe, goal, service, node
     from action_msgs.msg import GoalStatus
     from trajectory_msgs.msg import JointTrajectory
 
+    from folding_cli.fold_client import FoldClientError
+
     published = []
     probe.node.create_subscription(JointTrajectory, '/dual_arm_controller/joint_trajectory',
                                    published.append, 10)
     sent = time.monotonic()
-    status, result = probe.fold(goal, timeout=HANG_GUARD)
+    phases = []
+    handle = probe.send(goal, phases)
+    assert handle.accepted, 'the executor rejected the goal'
+    try:
+        status, result = probe.result(handle, timeout=HANG_GUARD)
+    except FoldClientError as hang:
+        # Where the executor was: CI once saw no result after 30 s, the next goal
+        # rejected (the executor still busy), and no executor log.
+        pytest.fail(f'{hang}; feedback phases seen: {phases}')
     print(f'\n{service} missing: goal answered after {time.monotonic() - sent:.2f} s: {result.message}')
     assert status == GoalStatus.STATUS_ABORTED
     assert service in result.message and f'is the {node} node running?' in result.message

@@ -149,7 +149,7 @@ def test_the_fold_is_replanned_only_when_the_range_leaves_its_category(estimate,
 
 def loop(**changes):
     values = dict(categories=CATEGORIES, current=FIRM, candidates={'pliable': object()}, min_frames=10,
-                  max_replans=1, timeout=2.0, active=True)
+                  max_replans=1, timeout=2.0, lead=0.15, active=True)
     values.update(changes)
     return ClosedLoop(**values)
 
@@ -167,6 +167,25 @@ def test_a_decision_needs_frames_the_forward_phase_and_replans_left(fold):
     closed.switches.append('one')
     assert closed.decide(motion, forward) is None
     assert loop(active=False).decide(motion, forward) is None
+
+
+def test_a_re_plan_that_missed_its_splice_is_planned_again_with_a_longer_lead(fold):
+    _, motion, _ = fold
+    forward = motion.sample_phase.index('forward') + 300
+    closed = loop()
+    closed.observe(reading(3e5, 2.5e5, 3.6e5), 'forward')
+    # 300 ms of re-plan and the 40 ms the executor gives a re-planned trajectory to reach
+    # the controller (folding_executor.node.REPLAN_GAP) against splice_lead's 150 ms
+    # (executor.yaml): the next lead is LATE_LEAD_FACTOR (2) times what it needed.
+    note = closed.late('pliable', 0.30, 0.04, 5.0)
+    assert closed.lead == pytest.approx(0.68)
+    assert '300 ms, past its splice at 5.00 s (150 ms lead)' in note and '680 ms lead' in note
+    # A late one that needed less than its lead still doubles it: the attempts end.
+    closed.late('pliable', 0.01, 0.04, 6.0)
+    assert closed.lead == pytest.approx(1.36)
+    # The decision stands: nothing was switched, the loop is still closed.
+    assert closed.active and not closed.switches
+    assert closed.decide(motion, forward)[0].name == 'pliable'
 
 
 def test_estimates_that_stop_coming_leave_the_fold_open_loop_with_one_warning():

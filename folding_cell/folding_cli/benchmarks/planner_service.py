@@ -1,5 +1,7 @@
-"""Benchmarks of the planner node over DDS: a cached plan request, and 50
-concurrent requests mixing cached and new eta_t (issues 5 and 8)."""
+"""Benchmarks of the planner node over DDS: a cached plan request, 50
+concurrent requests mixing cached and new eta_t (issues 5 and 8), and the
+load of many default clients at once (issue 14: 50 clients, ten runs in a row;
+200 requests from 4 processes), every answer from the library."""
 
 import os
 import statistics
@@ -9,6 +11,7 @@ import time
 from folding_cli.bench import BenchCase
 
 CACHED_ETA = 1.0e5
+CACHED_REQUEST = {'eta_t': CACHED_ETA, 'length': 1.0, 'method': 'bvp'}
 
 
 class PlannerSession:
@@ -32,7 +35,7 @@ class PlannerSession:
                                   stdout=open(os.devnull, 'w')).start()
         rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
         self.node = rclpy.create_node('planner_bench')
-        from folding_planner.node import service_qos
+        from folding_common.qos import service_qos
 
         self.client = self.node.create_client(PlanFold, '/folding_planner/plan',
                                               qos_profile=service_qos(256))
@@ -88,6 +91,22 @@ def _spread(values):
             'p95_s': ordered[min(len(ordered) - 1, int(0.95 * len(ordered)))], 'max_s': ordered[-1]}
 
 
+def load_case(name, service, session, fields, clients, processes, runs):
+    """Rows of ``folding_cli.service_load``: ``runs`` runs of ``processes`` x ``clients``
+    default clients calling at once; details: answers per run and the latency spread."""
+    from folding_cli.service_load import RunResult, run_once
+
+    def run():
+        results = [run_once(service, clients, processes, fields, timeout=60.0)
+                   for _ in range(runs)]
+        total = RunResult(latencies=[t for r in results for t in r.latencies],
+                          cached=sum(r.cached for r in results))
+        return {'answered_per_run': [r.answered for r in results], 'lost': total.lost,
+                'from_cache': total.cached, 'latency': total.as_dict()['latency']}
+
+    return BenchCase(name, run, repeats=1, prepare=session.start, teardown=session.stop)
+
+
 def cases():
     session = PlannerSession()
     fresh = iter(1.1e5 * 1.013 ** i for i in range(10_000))
@@ -110,4 +129,8 @@ def cases():
                   prepare=session.start, teardown=session.stop),
         BenchCase('planner service: 50 concurrent (40 cached, 10 new of 2 materials)', load, repeats=1,
                   prepare=session.start, teardown=session.stop),
+        load_case('planner service: 50 default clients at once, 10 runs', 'plan', session,
+                  CACHED_REQUEST, clients=50, processes=1, runs=10),
+        load_case('planner service: 200 requests from 4 processes', 'plan', session,
+                  CACHED_REQUEST, clients=50, processes=4, runs=1),
     ]

@@ -7,7 +7,8 @@ import sys
 
 from folding_recorder.mcap_bag import read_bag
 
-ACK_TIMEOUT_S = 5.0
+# [s] A ceiling: the wait ends once every reliable subscriber has acknowledged.
+ACK_TIMEOUT_S = 30.0
 
 
 def _positive(text):
@@ -48,20 +49,22 @@ def run(args):
                     bar.reset()
                 bar.update(1)
             result = player.play(progress)
-        player.wait_for_acks(ACK_TIMEOUT_S)
+        acknowledged = player.wait_for_acks(ACK_TIMEOUT_S)
     finally:
         for number, handler in previous.items():
             signal.signal(number, handler)
         node.destroy_node()
         rclpy.try_shutdown()
-    return result.as_dict()
+    return {**result.as_dict(), 'acknowledged': acknowledged}
 
 
 def _human(result):
     counts = ', '.join(f'{topic} {count}' for topic, count in result['per_topic'].items())
     return (f'published {result["published"]} messages in {result["wall_time_s"]:.2f} s '
             f'({result["passes"]} complete pass{"es" if result["passes"] != 1 else ""}'
-            f'{", stopped" if result["interrupted"] else ""}): {counts}')
+            f'{", stopped" if result["interrupted"] else ""}): {counts}'
+            + ('' if result['acknowledged'] else
+               f'; not every subscriber acknowledged them within {ACK_TIMEOUT_S:g} s'))
 
 
 def register(subparsers, common):

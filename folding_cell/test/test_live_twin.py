@@ -1,0 +1,79 @@
+"""The fake hardware's live twin (folding_executor.live_twin), without ROS: when the strip
+it shows is held."""
+
+import math
+import threading
+
+import numpy as np
+import pytest
+
+from folding_executor.live_twin import LiveTwin
+from folding_executor.placement import StripPlacement
+from folding_executor.strip_camera import CameraModel
+from folding_planner.model import Y_REST
+from folding_planner.trajectories import plan_trajectory
+
+# The grasp tolerances of config/fake_hardware.yaml (grasp_tolerance 2 mm; over the cell's
+# rotation_length 0.1 m for the angle).
+GRASP_TOLERANCE, ANGLE_TOLERANCE = 0.002, 0.02
+EDGE = np.array([0.0, Y_REST, math.pi])
+
+
+@pytest.fixture(scope='module')
+def lifted():
+    """A pose 40 samples into the firm category's bvp fold: the strip is lifted (y > 5 cm)."""
+    firm = plan_trajectory(1.0e5, 1.0, 'bvp')
+    pose = np.array([firm.x[40], firm.y[40], firm.theta[40]])
+    assert pose[1] > 0.05
+    return pose
+
+
+def twin_frame(twin):
+    """Start ``twin``'s thread and return the strip's state at its first frame."""
+    from folding_executor.execution import load_checked_cell
+
+    shown = threading.Event()
+    twin.publish = lambda points, stamp: shown.set()
+    twin.world_from_table = load_checked_cell(None)[1].world_from_table
+    twin.start()
+    try:
+        assert shown.wait(60.0), 'the live twin published no frame within 60 s'
+        return twin.strip.state
+    finally:
+        twin.stop()
+
+
+def new_twin():
+    camera = CameraModel(point_spacing=0.005, occlusion_radius=0.05, dropout=0.0, noise=0.0)
+    return LiveTwin(3e5, 1.0, camera, 20.0, None, None, warn=pytest.fail,
+                    grasp_tolerance=GRASP_TOLERANCE, angle_tolerance=ANGLE_TOLERANCE, seed=1)
+
+
+def placement():
+    return StripPlacement(x=0.3, y=-0.45, yaw=math.pi / 2, length=1.0, width=0.05)
+
+
+def test_a_grasp_offered_between_two_of_the_twins_steps_holds_the_strip(lifted):
+    # The thread takes only the newest pose: both are offered before it runs, as when it
+    # is held up for longer than the gripper stays at the edge (0.3 s of a bvp fold).
+    twin = new_twin()
+    twin.place(placement())
+    twin.offer('at the edge', EDGE)
+    twin.offer('lifted', lifted)
+    state = twin_frame(twin)
+    assert twin.strip.clamped and state.y[-1] == pytest.approx(lifted[1], abs=1e-6)
+
+
+def test_a_placement_that_comes_after_the_grasp_brings_the_path_that_reached_the_edge(lifted):
+    twin = new_twin()
+    twin.place(placement(), path=[EDGE + [0.05, 0.0, 0.0], EDGE, lifted])
+    twin.offer('lifted', lifted)
+    assert twin_frame(twin).y[-1] == pytest.approx(lifted[1], abs=1e-6)
+
+
+def test_a_gripper_that_never_reached_the_edge_leaves_the_strip_flat(lifted):
+    twin = new_twin()
+    twin.place(placement(), path=[EDGE + [0.05, 0.0, 0.0]])
+    twin.offer('lifted', lifted)
+    state = twin_frame(twin)
+    assert not twin.strip.clamped and np.max(state.y) <= Y_REST + 1e-9
