@@ -13,7 +13,13 @@ export PATH="$_FC_ROOT/.venv/bin:$PATH"
 # source tree goes first so that an edit takes effect without a rebuild.
 export PYTHONPATH="$_FC_ROOT/folding_cell${PYTHONPATH:+:$PYTHONPATH}"
 export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
-export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
+# Unless the caller chose a discovery range or a Fast DDS profile: the cell's profile,
+# UDP on the loopback interface, no shared memory (its comments say why). SYSTEM_DEFAULT
+# leaves the transports to the profile; rmw's LOCALHOST range would add shared memory.
+if [[ -z "${ROS_AUTOMATIC_DISCOVERY_RANGE:-}" && -z "${FASTRTPS_DEFAULT_PROFILES_FILE:-}" ]]; then
+    export ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT
+    export FASTRTPS_DEFAULT_PROFILES_FILE="$_FC_ROOT/folding_cell/config/fastdds_localhost_udp.xml"
+fi
 export PYTHONUNBUFFERED=1
 export MPLBACKEND=Agg
 unset _FC_ROOT
