@@ -4,13 +4,14 @@
   ROS_AUTOMATIC_DISCOVERY_RANGE is not set): discovery and data over UDP on the loopback
   interface only, no shared-memory transport.
 
-  Why not shared memory (what rmw_fastrtps's LOCALHOST range adds beside UDP): when a
-  writer matches a reader of a new process, Fast DDS 2.14 opens that process's
-  shared-memory port with the writer's lock held, and the port's health check sleeps
-  port_wait_timeout_ms (a third of healthy_check_timeout_ms, 333 ms) whenever the
-  listener's counter was verified since its last wake-up (eProsima/Fast-DDS#6535), up to
-  healthy_check_timeout_ms (1 s) on a loaded machine. Every publish of that writer waits
-  meanwhile. Measured (fake_hardware at 100 Hz, a new reader process every 1.5 s,
+  Why not shared memory (what rmw_fastrtps's LOCALHOST range adds beside UDP): the first
+  sample a writer sends to a process it has not sent to yet opens that process's
+  shared-memory port in the sending thread (Fast DDS 2.14, SharedMemTransport::find_port
+  -> open_port), that is inside the publish call, the writer's lock held. The port's
+  health check sleeps port_wait_timeout_ms (a third of healthy_check_timeout_ms: 333 ms)
+  whenever the listener was verified since it last woke (eProsima/Fast-DDS#6535), and
+  goes on to healthy_check_timeout_ms (1 s) while the listener runs late on a loaded
+  machine. The publisher, and every other publish of that writer, waits meanwhile. Measured (fake_hardware at 100 Hz, a new reader process every 1.5 s,
   60 of them, one busy loop): shared memory 2-4 stalls of /joint_states of 0.33-0.35 s
   per run (4 runs), UDP only 0 (largest receipt lag 8.8 ms). CI's folds aborted on
   joint states 1.0 s stale.

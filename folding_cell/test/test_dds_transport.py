@@ -1,10 +1,10 @@
 """The cell's DDS participants talk UDP on loopback, not shared memory
 (config/fastdds_localhost_udp.xml, made the default profile by scripts/env.sh and conftest).
 
-With shared memory, a writer that matched a reader of a new process slept in Fast DDS's
-port health check with its lock held: /joint_states stopped for 0.33 s, up to 1 s on a
-loaded machine (the profile's comment gives the measurements), and folds were aborted as
-stale. A participant that uses the transport creates its port as a file in /dev/shm, so a
+With shared memory, the first sample a writer sent to a new process waited in Fast DDS's
+port health check inside the publish call: /joint_states stopped for 0.33 s, up to 1 s on
+a loaded machine (the profile's comment gives the measurements), and folds were aborted
+as stale. A participant that uses the transport creates its port as a file in /dev/shm, so a
 node of this environment that discovered the probe and left no such file of the test
 domain's ports has no shared-memory transport.
 """
