@@ -21,8 +21,7 @@ rmw_fastrtps loses a response the server computed in two ways:
 3. **The server goes away right after it answered.** The planner's stop answers the
    requests that waited for a plan, and rmw wrote both answers of a stop without a
    timeout; the process ended about 10 ms later and the client got neither. Measured with
-   four busy loops on 2 cores: 3 of 31 stops lost them (one with UDP as the only
-   transport, ``FASTDDS_BUILTIN_TRANSPORTS=UDPv4``), 0 of 40 when the service was kept
+   four busy loops on 2 cores: 3 of 31 stops lost them, 0 of 40 when the service was kept
    1 s longer. A reliable writer repairs what a reader missed only while it exists, and
    Fast DDS takes a writer's samples that its reader has not yet handed on out of the
    reader's history when the writer goes away (eProsima/Fast-DDS#1647); a loaded

@@ -121,7 +121,8 @@ def test_a_paused_executor_watches_on_when_it_resumes_and_the_fold_succeeds(prob
 
     The motion is seen in the controller's status, not in the executor's
     feedback: after the paused controller above, the probe once received no
-    feedback of a whole fold (nor its acceptance), UDP or shared memory alike."""
+    feedback of a whole fold (nor its acceptance), with Fast DDS's shared-memory
+    transport (config/fastdds_localhost_udp.xml says why the cell no longer uses it)."""
     from action_msgs.msg import GoalStatus
 
     from folding_interfaces.msg import ControllerStatus
