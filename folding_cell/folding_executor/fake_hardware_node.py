@@ -40,7 +40,8 @@ nobody to publish to) and joins its pool (``library.stop_workers``). A pool shut
 down without waiting was left to the interpreter's exit, whose ``_python_exit``
 then wrote to the wake-up pipe that the pool's manager thread was closing: CI's
 SIGTERM test of the cell printed "OSError: [Errno 9] Bad file descriptor" from
-this node's exit.
+this node's exit. What the node publishes between rclpy's shutdown of the context
+and ``destroy_node`` is dropped (``publish_while_up``).
 """
 
 # First: malloc is configured before numpy and scipy start their threads (node_runner).
@@ -191,16 +192,23 @@ class FakeHardwareNode(Node):
         self.live_twin.enabled = self.params['camera_enabled']
         self.live_twin.start()
 
-    def publish_cloud(self, points, stamp):
+    def publish_while_up(self, publisher, msg):
+        """``publisher.publish(msg)``, or nothing once the context is shut down.
+
+        rclpy's signal handler shuts the context down from its own thread while the
+        live twin's thread and the executor's callbacks still run (until destroy_node):
+        a message published in between raises RCLError ("publisher's context is
+        invalid"), and has nobody to go to. A joint-state tick that met it printed "The
+        following exception was never retrieved" at the node's stop. With the context
+        up it is a failure."""
         try:
-            self.cloud_pub.publish(xyz_cloud(points, 'world', stamp))
+            publisher.publish(msg)
         except RuntimeError:
-            # The live twin's thread runs until destroy_node, after rclpy's signal
-            # handler has shut the context down from its own thread: a frame published
-            # in between raises RCLError ("publisher's context is invalid"), and has
-            # nobody to go to. With the context up it is a failure.
             if self.context.ok():
                 raise
+
+    def publish_cloud(self, points, stamp):
+        self.publish_while_up(self.cloud_pub, xyz_cloud(points, 'world', stamp))
 
     def destroy_node(self):
         self.live_twin.stop()
@@ -222,7 +230,7 @@ class FakeHardwareNode(Node):
         else:
             self.get_logger().info(f'{status.state}: {status.message}')
         stamp = stamp or self.get_clock().now()
-        self.status_pub.publish(ControllerStatus(
+        self.publish_while_up(self.status_pub, ControllerStatus(
             stamp=stamp.to_msg(), state=status.state, message=status.message))
 
     def publish_joint_states(self):
@@ -236,7 +244,7 @@ class FakeHardwareNode(Node):
             msg.name = list(self.controller.joint_names)
             msg.position = position.tolist()
             msg.velocity = velocity.tolist()
-            self.joint_state_pub.publish(msg)
+            self.publish_while_up(self.joint_state_pub, msg)
             if self.recorded is not None:
                 self.motion.append(np.array(position))
             if self.placement is not None:

@@ -7,7 +7,8 @@ What is checked is what the interpreter's exit finds after ``destroy_node``: CPy
 pool whose manager thread has not closed it, without the pool's lock, while that thread
 may be closing it. CI's failure: the cell's SIGTERM test, "OSError: [Errno 9] Bad file
 descriptor" in ``_python_exit`` printed by the fake hardware at its exit, whose pool was
-shut down without waiting.
+shut down without waiting. And a joint-state tick between the context's shutdown and
+``destroy_node`` (``publish_while_up``) publishes nothing and raises nothing.
 """
 
 import concurrent.futures.process
@@ -37,7 +38,7 @@ def fake_hardware():
     # before this one): it is idle.
     node.twin_pool.submit(int).result(timeout=WORKER_START_TIMEOUT)
     yield node
-    rclpy.shutdown()
+    rclpy.try_shutdown()
 
 
 def wake_ups_left_open():
@@ -62,3 +63,15 @@ def test_a_stop_while_the_twin_computes_ends_the_worker_and_its_job(fake_hardwar
     assert isinstance(job.exception(), BrokenProcessPool)
     assert not wake_ups_left_open()
     assert not multiprocessing.active_children()
+
+
+def test_a_tick_after_the_context_shut_down_publishes_nothing_and_raises_nothing(fake_hardware):
+    # rclpy's signal handler shuts the context down from its own thread, and the
+    # executor's callbacks run on until destroy_node: a joint-state tick in between
+    # raised RCLError ("publisher's context is invalid"), printed at the stop as "The
+    # following exception was never retrieved" (2 of 11 SIGINT stops).
+    import rclpy
+
+    rclpy.shutdown()
+    fake_hardware.publish_joint_states()
+    fake_hardware.destroy_node()
