@@ -16,10 +16,12 @@ export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
 # Unless the caller chose a discovery range or a Fast DDS profile: the cell's profile,
 # UDP on the loopback interface, no shared memory (its comments say why). SYSTEM_DEFAULT
 # leaves the transports to the profile; rmw's LOCALHOST range would add shared memory.
+# A caller's own profile gets the LOCALHOST range, as before.
 if [[ -z "${ROS_AUTOMATIC_DISCOVERY_RANGE:-}" && -z "${FASTRTPS_DEFAULT_PROFILES_FILE:-}" ]]; then
     export ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT
     export FASTRTPS_DEFAULT_PROFILES_FILE="$_FC_ROOT/folding_cell/config/fastdds_localhost_udp.xml"
 fi
+export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
 export PYTHONUNBUFFERED=1
 export MPLBACKEND=Agg
 unset _FC_ROOT

@@ -42,11 +42,13 @@ def reserve_domain(requested):
 DOMAIN, _DOMAIN_LOCK = reserve_domain(os.environ.get('FOLDING_TEST_DOMAIN_ID'))
 os.environ['ROS_DOMAIN_ID'] = str(DOMAIN)
 # scripts/env.sh's rule, for a session started without it: the cell's Fast DDS profile
-# (config/fastdds_localhost_udp.xml) unless a discovery range or a profile was chosen.
+# (config/fastdds_localhost_udp.xml) unless a discovery range or a profile was chosen;
+# a profile of the caller's with the LOCALHOST range.
 if not os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE') and not os.environ.get('FASTRTPS_DEFAULT_PROFILES_FILE'):
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'SYSTEM_DEFAULT'
     os.environ['FASTRTPS_DEFAULT_PROFILES_FILE'] = os.path.join(
         os.path.dirname(os.path.dirname(os.path.abspath(__file__))), 'config', 'fastdds_localhost_udp.xml')
+os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 os.environ.setdefault('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')
 os.environ.setdefault('MPLBACKEND', 'Agg')
 # Trajectory library and h_m curve caches of this session only: a test never
