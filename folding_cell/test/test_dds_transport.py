@@ -48,6 +48,8 @@ def test_a_node_and_the_probe_use_no_shared_memory_port(ros_domain_id):
         node.create_subscription(JointState, '/joint_states', states.append, 10)
         executor = SingleThreadedExecutor(context=context)
         executor.add_node(node)
+        # A ceiling, not a measurement: the node's start (imports, its twin's worker) takes
+        # seconds on a loaded 2-core machine, as test_fake_hardware_stop's 60 s.
         deadline = time.monotonic() + 60.0
         while not states:
             assert time.monotonic() < deadline, 'no joint state from the fake hardware within 60 s'
