@@ -1,5 +1,7 @@
 """Where the cell's files are: the installed config/ and the on-disk caches."""
 
+import contextlib
+import fcntl
 import os
 
 _SOURCE_CONFIG = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), 'config')
@@ -30,3 +32,18 @@ def cache_dir(*parts):
     path = os.path.join(root, *parts)
     os.makedirs(path, exist_ok=True)
     return path
+
+
+@contextlib.contextmanager
+def building(path):
+    """Hold the cache entry ``path`` while it is built: an exclusive lock on a file
+    beside it, released when the block ends (or the process does, killed too).
+
+    Processes sharing a cache (the estimator and the planner of one cell, cells of
+    concurrent test workers) each asked for the same entry at once and each built
+    it: the in-fold tables of a 1 m strip are 65 s of a core. A builder checks the
+    cache again inside the block, so the ones that waited read what the first built.
+    """
+    with open(f'{path}.lock', 'w') as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        yield

@@ -5,7 +5,8 @@ the same few categories all day. Each trajectory is stored once, keyed by
 everything that determines it: eta_t, strip length, method and the strip
 model's version (a new model version never answers from an old file). Files
 are written to a temporary name and renamed, so a reader never sees half a
-file, and concurrent planners can share one library.
+file, and concurrent planners can share one library: a trajectory one of them is
+planning is waited for by the others (``paths.building``), not planned again.
 """
 
 import importlib
@@ -19,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from folding_common.paths import cache_dir
+from folding_common.paths import building, cache_dir
 from folding_planner.simulation import Snap
 from folding_planner.strip.model import MODEL_VERSION
 from folding_planner.trajectories import FoldTrajectory, plan_trajectory
@@ -81,8 +82,12 @@ class TrajectoryLibrary:
         found = self.load(eta_t, length, method)
         if found is not None:
             return found, True
-        trajectory = plan_trajectory(eta_t, length, method, executor=executor)
-        self.store(trajectory)
+        with building(self._path(eta_t, length, method)):
+            found = self.load(eta_t, length, method)
+            if found is not None:
+                return found, True
+            trajectory = plan_trajectory(eta_t, length, method, executor=executor)
+            self.store(trajectory)
         return trajectory, False
 
 

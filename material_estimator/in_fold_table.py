@@ -32,7 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from folding_common.errors import SolverError
-from folding_common.paths import cache_dir
+from folding_common.paths import building, cache_dir
 from folding_planner.clamped_strip import ClampedStrip, START_LIFT
 from folding_planner.library import TrajectoryLibrary
 from folding_planner.strip.model import MODEL_VERSION, Y_REST
@@ -165,8 +165,12 @@ def trajectory_table(eta_t, length, etas=None, points=PROFILE_POINTS, library=No
     table = load_table(path)
     if table is not None:
         return table
-    library = library or TrajectoryLibrary.default()
-    trajectory, _ = library.plan(eta_t, length, 'bvp')
-    table = build_table(trajectory, etas, points, progress)
-    store_table(table, path)
+    with building(path):
+        table = load_table(path)
+        if table is not None:
+            return table
+        library = library or TrajectoryLibrary.default()
+        trajectory, _ = library.plan(eta_t, length, 'bvp')
+        table = build_table(trajectory, etas, points, progress)
+        store_table(table, path)
     return table

@@ -1,7 +1,13 @@
 """The trajectory library: stored once, keyed by everything that determines it."""
 
+import os
+import subprocess
+import sys
+import time
+
 import numpy as np
 
+from folding_common.paths import building
 from folding_planner.library import TrajectoryLibrary, library_key
 
 
@@ -31,3 +37,32 @@ def test_a_damaged_file_is_a_miss_not_an_error(tmp_path):
         handle.write(b'not a numpy archive')
     assert library.load(2e5, 1.0, 'linear') is None
     assert library.plan(2e5, 1.0, 'linear')[1] is False
+
+
+def blocked_on(path):
+    """How many processes wait for the flock of ``path`` (``/proc/locks``: a waiter's
+    line starts with ``->`` and names the file's device and inode)."""
+    inode = os.stat(path).st_ino
+    with open('/proc/locks', encoding='ascii') as locks:
+        return sum(1 for line in locks
+                   if '->' in line.split()[1:2] and line.split()[6].endswith(f':{inode}'))
+
+
+def test_planners_sharing_a_library_plan_a_trajectory_once(tmp_path):
+    # Two processes asking for the same missing trajectory at once: the one that takes
+    # the entry's lock plans it, the other waits and reads it (paths.building). The
+    # test holds the lock until both wait, so both have found the entry missing.
+    library = TrajectoryLibrary(str(tmp_path))
+    entry = library._path(1e5, 1.0, 'circular')
+    ask = ('import sys; from folding_planner.library import TrajectoryLibrary; '
+           f'print(TrajectoryLibrary({str(tmp_path)!r}).plan(1e5, 1.0, "circular")[1])')
+    with building(entry):
+        planners = [subprocess.Popen([sys.executable, '-c', ask], stdout=subprocess.PIPE, text=True)
+                    for _ in range(2)]
+        deadline = time.monotonic() + 60.0
+        while blocked_on(f'{entry}.lock') < 2:
+            assert time.monotonic() < deadline, 'the planners never waited for the entry'
+            assert all(p.poll() is None for p in planners), 'a planner did not wait for the entry'
+            time.sleep(0.05)
+    from_cache = sorted(p.communicate(timeout=60)[0].strip() for p in planners)
+    assert from_cache == ['False', 'True']
