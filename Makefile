@@ -10,11 +10,16 @@ setup:
 demo: setup
 	@./folding-cell demo
 
+# pytest-xdist: one worker per core, each test module whole on one worker (its cell
+# and fixtures are the module's), each worker in a ROS domain of its own.
+TEST_WORKERS ?= 2
+TEST_ARGS := -n $(TEST_WORKERS) --dist loadfile
+
 test: setup
-	@$(RUN) python -m pytest test
+	@$(RUN) python -m pytest test $(TEST_ARGS)
 
 test-fast: setup
-	@$(RUN) python -m pytest test -m "not slow"
+	@$(RUN) python -m pytest test $(TEST_ARGS) -m "not slow"
 
 bench: setup
 	@./folding-cell bench

@@ -14,7 +14,8 @@ discovery on this machine (the cell's Fast DDS profile, as ``scripts/env.sh``
 does) and gives the session a cache directory of its own (the trajectory
 library and the h_m curve), removed at the end: a test never answers from a
 file an earlier run or an operator left behind. The nodes, started as
-separate processes, inherit all three.
+separate processes, inherit all three. Under pytest-xdist every worker is a
+session with a domain of its own, and the workers share the controller's cache.
 
 The fixtures (module scope unless said otherwise):
 
@@ -79,6 +80,8 @@ NODES = ('fake_hardware', 'folding_planner', 'material_estimator', 'folding_exec
 FASTDDS_PROFILE = config_path('fastdds_localhost_udp.xml')
 # [s] How long a test waits for the fake hardware's first joint state.
 FIRST_STATE_WAIT = 60.0
+# The key of the controller's cache directory in an xdist worker's input.
+WORKER_CACHE = 'folding_cell_cache'
 
 _session = {}
 
@@ -124,14 +127,26 @@ def pytest_configure(config):
         os.environ['FASTRTPS_DEFAULT_PROFILES_FILE'] = FASTDDS_PROFILE
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     os.environ.setdefault('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')
-    _session['cache'] = os.environ['FOLDING_CELL_CACHE'] = tempfile.mkdtemp(prefix='folding-cell-test-cache-')
+    shared = getattr(config, 'workerinput', {}).get(WORKER_CACHE)
+    _session.update(cache=shared or tempfile.mkdtemp(prefix='folding-cell-test-cache-'), owns_cache=not shared)
+    os.environ['FOLDING_CELL_CACHE'] = _session['cache']
+
+
+@pytest.hookimpl(optionalhook=True)
+def pytest_configure_node(node):
+    """pytest-xdist: a worker shares the controller's cache (its entries are written
+    under a temporary name and renamed, so concurrent writers are safe), so a table
+    one worker built is not built again by the other; its domain is its own."""
+    node.workerinput[WORKER_CACHE] = _session['cache']
 
 
 def pytest_unconfigure(config):
-    """Give the domain back and remove the session's cache (every node has stopped)."""
+    """Give the domain back and remove the session's cache (every node has stopped);
+    an xdist worker leaves the shared cache to the controller."""
     if not _session:
         return
-    shutil.rmtree(_session['cache'], ignore_errors=True)
+    if _session['owns_cache']:
+        shutil.rmtree(_session['cache'], ignore_errors=True)
     _session['lock'].close()
     _session.clear()
 
