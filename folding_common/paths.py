@@ -35,9 +35,11 @@ def cache_dir(*parts):
 
 
 @contextlib.contextmanager
-def building(path):
+def building(path, wait=True):
     """Hold the cache entry ``path`` while it is built: an exclusive lock on a file
-    beside it, released when the block ends (or the process does, killed too).
+    beside it, released when the block ends (or the process does, killed too). The
+    block gets True once the entry is held; with ``wait`` False it gets False at once
+    when another process holds it.
 
     Processes sharing a cache (the estimator and the planner of one cell, cells of
     concurrent test workers) each asked for the same entry at once and each built
@@ -45,5 +47,9 @@ def building(path):
     cache again inside the block, so the ones that waited read what the first built.
     """
     with open(f'{path}.lock', 'w') as lock:
-        fcntl.flock(lock, fcntl.LOCK_EX)
-        yield
+        try:
+            fcntl.flock(lock, fcntl.LOCK_EX | (0 if wait else fcntl.LOCK_NB))
+        except BlockingIOError:
+            yield False
+            return
+        yield True

@@ -157,15 +157,20 @@ def load_table(path):
         return None
 
 
-def trajectory_table(eta_t, length, etas=None, points=PROFILE_POINTS, library=None, progress=None):
+def trajectory_table(eta_t, length, etas=None, points=PROFILE_POINTS, library=None, progress=None,
+                     wait=True):
     """The table of the ``bvp`` trajectory of ``eta_t`` for a strip of ``length``: from the
-    disk cache, else built (the trajectory from the library, planned if missing) and stored."""
+    disk cache, else built (the trajectory from the library, planned if missing) and stored.
+    A table another process is building is waited for; with ``wait`` False the answer is
+    then None."""
     etas = grid() if etas is None else np.asarray(etas, dtype=float)
     path = _table_path(eta_t, length, etas, points)
     table = load_table(path)
     if table is not None:
         return table
-    with building(path):
+    with building(path, wait) as held:
+        if not held:
+            return None
         table = load_table(path)
         if table is not None:
             return table
@@ -174,3 +179,20 @@ def trajectory_table(eta_t, length, etas=None, points=PROFILE_POINTS, library=No
         table = build_table(trajectory, etas, points, progress)
         store_table(table, path)
     return table
+
+
+def trajectory_tables(eta_ts, length, progress=None):
+    """The tables of the trajectories of ``eta_ts`` (:func:`trajectory_table` each), the
+    ones no other process is building first: processes that need the same tables at once
+    (two test workers, an estimator and a demo) build them between them, not one after
+    the other. ``progress(eta_t)`` is called before each table is looked for."""
+    tables = {}
+    for wait in (False, True):
+        for eta_t in eta_ts:
+            if eta_t not in tables:
+                if progress is not None:
+                    progress(eta_t)
+                table = trajectory_table(eta_t, length, wait=wait)
+                if table is not None:
+                    tables[eta_t] = table
+    return [tables[eta_t] for eta_t in eta_ts]

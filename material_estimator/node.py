@@ -52,7 +52,7 @@ from material_estimator.estimate import estimate_material, estimate_material_can
 from material_estimator.free_fold import height_curve
 from material_estimator.in_fold_fit import FrameRejected
 from material_estimator.in_fold_session import InFoldSession, table_etas
-from material_estimator.in_fold_table import trajectory_table
+from material_estimator.in_fold_table import trajectory_tables
 
 NODE_NAME = 'material_estimator'
 
@@ -181,7 +181,7 @@ class EstimatorNode(Node):
             return
         self.tables_building.add(key)
         try:
-            tables = [trajectory_table(eta_t, length) for eta_t in table_etas(self.categories)]
+            tables = trajectory_tables(table_etas(self.categories), length)
         except FoldingCellError as reason:
             self.get_logger().warning(f'in-fold tables for a {length:g} m strip: {reason}')
             return

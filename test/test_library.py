@@ -66,3 +66,15 @@ def test_planners_sharing_a_library_plan_a_trajectory_once(tmp_path):
             time.sleep(0.05)
     from_cache = sorted(p.communicate(timeout=60)[0].strip() for p in planners)
     assert from_cache == ['False', 'True']
+
+
+def test_an_entry_being_built_elsewhere_is_skipped_when_asked_not_to_wait(tmp_path):
+    # in_fold_table.trajectory_tables' first pass: what another process builds is left
+    # to it, so two processes needing the same tables build half each.
+    entry = str(tmp_path / 'entry')
+    ask = ('from folding_common.paths import building\n'
+           f'with building({entry!r}, wait=False) as held: print(held)')
+    with building(entry):
+        busy = subprocess.run([sys.executable, '-c', ask], capture_output=True, text=True, timeout=60)
+    free = subprocess.run([sys.executable, '-c', ask], capture_output=True, text=True, timeout=60)
+    assert (busy.stdout.strip(), free.stdout.strip()) == ('False', 'True'), busy.stderr + free.stderr

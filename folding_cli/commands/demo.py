@@ -89,12 +89,11 @@ def _prepare_in_fold_tables(length, say):
     """The estimator's in-fold tables for ``length`` (built once, then from the disk cache)."""
     from folding_workcell.categories import load_default_categories
     from material_estimator.in_fold_session import table_etas
-    from material_estimator.in_fold_table import trajectory_table
+    from material_estimator.in_fold_table import trajectory_tables
 
     etas = table_etas(load_default_categories())
-    for k, eta_t in enumerate(etas):
-        say(f'demo: in-fold table {k + 1}/{len(etas)} (eta_t = {eta_t:.3g}; cached after the first demo)')
-        trajectory_table(eta_t, length)
+    trajectory_tables(etas, length, progress=lambda eta_t: say(
+        f'demo: in-fold table of eta_t = {eta_t:.3g} ({len(etas)} tables; cached after the first demo)'))
 
 
 def _open_and_closed_loop(strip, args, say):
