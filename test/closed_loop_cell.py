@@ -1,0 +1,104 @@
+"""The closed-loop cell of the in-fold and closed-loop tests over DDS
+(test_in_fold_ros.py, test_closed_loop_ros.py): one cell at a time for a twin
+material, a probe that folds and watches the in-fold estimates, and the fold
+they send.
+
+The folds are the paper's 1 m strip on the firm category's bvp trajectory (a
+fold's motion is 35 s).
+"""
+
+from folding_cell.client import CellClient, spin_until, start_nodes
+
+FIRM, PLIABLE = 1.0e5, 5.2e5
+NODES = ('fake_hardware', 'folding_planner', 'material_estimator', 'folding_executor')
+# The camera's noise and dropout drawn from a fixed seed: a failure can be replayed.
+CAMERA_SEED = '7'
+
+
+def build_in_fold_tables():
+    """The estimator's tables for the 1 m strip, made in this session's cache before any
+    node starts (the nodes inherit FOLDING_CELL_CACHE), so a fold never waits for them."""
+    from folding_workcell.categories import load_default_categories
+    from material_estimator.in_fold_session import table_etas
+    from material_estimator.in_fold_table import trajectory_tables
+
+    trajectory_tables(table_etas(load_default_categories()), 1.0)
+
+
+class Cell:
+    """One cell at a time, started for a twin material and stopped before the next."""
+
+    def __init__(self):
+        self.key, self.processes, self.probe = None, None, None
+
+    def get(self, eta_m, length=1.0):
+        import rclpy
+
+        key = (eta_m, length)
+        if key != self.key:
+            self.stop()
+            self.processes = start_nodes(*NODES, overrides={'fake_hardware': [
+                ('eta_m', repr(float(eta_m))), ('strip_length', repr(float(length))),
+                ('camera_seed', CAMERA_SEED)]})
+            rclpy.init()
+            self.probe = Probe()
+            self.key = key
+        return self.probe
+
+    def stop(self):
+        import rclpy
+
+        if self.processes is None:
+            return
+        self.probe.destroy()
+        rclpy.shutdown()
+        exited = self.processes.exited()
+        codes = self.processes.stop()
+        self.processes = None
+        assert not exited, f'a node stopped during the tests: {exited}'
+        assert all(code == 0 for code in codes.values()), codes
+
+
+class Probe(CellClient):
+    """The fold client, the in-fold estimates and a publisher of clouds."""
+
+    def __init__(self):
+        from sensor_msgs.msg import PointCloud2
+
+        from folding_interfaces.msg import InFoldEstimate
+
+        super().__init__('closed_loop_probe')
+        self.estimates = []
+        self.node.create_subscription(InFoldEstimate, '/material_estimator/in_fold_estimate',
+                                      self.estimates.append, 50)
+        self.clouds = self.node.create_publisher(PointCloud2, '/strip_camera/points', 10)
+
+    def fold_with_feedback(self, goal, until=None, timeout=200):
+        """Send ``goal``; ``(handle, feedbacks)`` once ``until(feedbacks)`` holds, or
+        ``(status, result, feedbacks)`` when the fold ended (``until`` None)."""
+        feedbacks = []
+        from folding_cli.fold_client import send_goal
+
+        handle = send_goal(self.node, self.client, goal, lambda m: feedbacks.append(m.feedback), timeout=30.0)
+        assert handle.accepted
+        if until is not None:
+            spin_until(self.node, lambda: until(feedbacks), timeout, 'the awaited feedback')
+            return handle, feedbacks
+        status, result = self.result(handle, timeout)
+        return status, result, feedbacks
+
+
+def fold_goal(eta_t=FIRM, closed_loop=False, length=1.0):
+    from folding_interfaces.action import ExecuteFold
+    from folding_interfaces.msg import StripPlacement
+
+    from folding_cli.fold_client import default_placement
+
+    placement = default_placement()
+    placement['length'] = length
+    return ExecuteFold.Goal(strip=StripPlacement(**{k: float(v) for k, v in placement.items()}),
+                            eta_t=eta_t, method='bvp', closed_loop=closed_loop)
+
+
+def past_forward(feedbacks):
+    return any(f.phase in ('backward_a', 'backward_b') for f in feedbacks)
