@@ -10,10 +10,12 @@ setup:
 demo: setup
 	@./folding-cell demo
 
-# pytest-xdist: one worker per core, each test module whole on one worker (its cell
-# and fixtures are the module's), each worker in a ROS domain of its own.
-TEST_WORKERS ?= 2
-TEST_ARGS := -n $(TEST_WORKERS) --dist loadfile
+# pytest-xdist: each test module whole on one worker (its cell and fixtures are the
+# module's), each worker in a ROS domain of its own, the modules in test/conftest.py's
+# order. Three workers on the two cores: a fold's motion is real time, so a third
+# worker's folds fill the waits (README, Development: 9.2 min on three, 10.0 on two).
+TEST_WORKERS ?= 3
+TEST_ARGS := -n $(TEST_WORKERS) --dist loadfile --no-loadscope-reorder
 
 test: setup
 	@$(RUN) python -m pytest test $(TEST_ARGS)

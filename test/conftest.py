@@ -19,22 +19,26 @@ pytest_plugins = ['folding_cell.testing']
 os.environ.setdefault('MPLBACKEND', 'Agg')
 
 
-# The modules that take longest, longest first, each with its time in a one-process
-# run of `make test` (pytest --durations, idle machine, 2e5a268; the README's
-# "Development" gives the whole list). pytest-xdist hands modules to its workers in
-# the order collected: these go first, so that no worker is left with a long one
-# while the other has finished.
+# The modules that take longest, longest first, each with its time (pytest --durations,
+# summed per module, `make test` on two workers, 2e5a268 + the cache's build lock; the
+# in-fold and closed-loop modules were one then, 343 s). pytest-xdist hands each worker
+# one module and one to follow, then the next free worker the next, in this order
+# (--no-loadscope-reorder: its own order is by the number of tests): the long ones
+# first, so no worker is left with one while the others have finished.
 LONGEST_MODULES = (
-    'test_closed_loop_ros.py',  # 310 s: five 35 s folds of the 1 m strip, the in-fold tables 80 s
-    'test_reliability_soak.py',  # 185 s: 25 folds in a row
-    'test_reliability_faults.py',  # 75 s
-    'test_bag_fold_outcome.py',  # 55 s: folds, then their bags
-    'test_fold_any_material.py',  # 50 s: a fold of the 1 m strip
-    'test_command_stop.py',  # 45 s: nine commands stopped by signals
-    'test_in_fold.py',  # 40 s
-    'test_hysteresis.py',  # 35 s
-    'test_bag_fold_recorder.py',  # 30 s
-    'test_service_load.py',  # 28 s
+    'test_closed_loop_ros.py',  # ~190 s: four 35 s folds of the 1 m strip, the in-fold tables
+    'test_reliability_soak.py',  # 186 s: 25 folds in a row
+    'test_in_fold_ros.py',  # ~150 s: four folds' forward phases, the in-fold tables
+    'test_in_fold.py',  # 87 s
+    'test_reliability_faults.py',  # 67 s
+    'test_fold_any_material.py',  # 56 s: a fold of the 1 m strip
+    'test_hysteresis.py',  # 53 s
+    'test_bag_fold_outcome.py',  # 53 s: folds, then their bags
+    'test_fake_hardware_twin.py',  # 39 s
+    'test_service_load.py',  # 33 s
+    'test_simulation.py',  # 32 s
+    'test_command_stop.py',  # 31 s: nine commands stopped by signals
+    'test_executor_ros.py',  # 28 s
 )
 
 
