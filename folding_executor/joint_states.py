@@ -137,12 +137,15 @@ def wait_for_rest(states, statuses, io, margin, discovery):
     delivery, which holds back the stops after it too: measured 0.44 s and
     more than 1 s after the controller resumed, on its old trajectory
     meanwhile. A fold planned from a posture the arms have left is rejected.
+    Once the stop is sent, only a state measured after it (its stamp not
+    earlier) says where the stop left the arms: one measured before it and
+    delivered late is of arms that went on.
     The waits count the running time (``states.running``)."""
     timeout = states.timeout
     asked = io.now()
     started = states.running.tick()
     deadline = started + timeout
-    moving = stopped = None
+    moving = stopped = stop_stamp = None
     while True:
         now = states.running.tick()
         try:
@@ -155,7 +158,11 @@ def wait_for_rest(states, statuses, io, margin, discovery):
             elif now > deadline:
                 raise
         else:
-            if state.stamp < asked:
+            if stopped is not None and state.stamp < stop_stamp:
+                if now > deadline:
+                    raise FoldAborted(f'no /joint_states measured after the stop within execution_margin '
+                                      f'{margin:g} s: a fold starts from rest')
+            elif state.stamp < asked:
                 if now > deadline:
                     raise FoldAborted(
                         f'no /joint_states measured after the fold began within joint_state_timeout '
@@ -174,6 +181,7 @@ def wait_for_rest(states, statuses, io, margin, discovery):
                           f'the arms are moving ({states.joint_names[joint]} at {state.qd[joint]:.3g} rad/s)')
                 if stopped is None:
                     io.log.warning(f'{moving} at the start of a fold: stopping them')
+                    stop_stamp = io.now()
                     io.stop_arms()
                     stopped = time.monotonic()
                     deadline = now + margin

@@ -2,6 +2,7 @@
 this process (real rclpy), given joint states with chosen stamps (``on_joint_state``, what it does with each one it reads)
 in the order a loaded machine delivers them."""
 
+import dataclasses
 import threading
 import time
 
@@ -100,3 +101,45 @@ def test_a_controller_whose_clock_is_behind_by_more_than_the_timeout_is_named(ex
     finally:
         done.set()
         feeder.join()
+
+
+def test_after_its_stop_a_fold_starts_from_a_posture_measured_after_the_stop(executor):
+    from folding_executor.joint_states import wait_for_rest as rest_posture
+
+    # The arms are moving when the fold asks: the executor stops them. A state at rest
+    # measured before the stop reached it and delivered late (a paused controller's
+    # backlog) is of arms that went on; the posture is the one measured after the stop.
+    node = executor
+    before = node.cell.home.copy()
+    stopped_at = before.copy()
+    stopped_at[list(node.cell.joint_names).index(MOVED_JOINT)] += SWING
+    stops = []
+    send_stop = node.io.stop_arms
+
+    def stop_arms():
+        stops.append(now(node))
+        send_stop()
+
+    io = dataclasses.replace(node.io, stop_arms=stop_arms)
+
+    def deliver_the_later_states():
+        time.sleep(5 * STATE_PERIOD)
+        node.on_joint_state(joint_state(node, before, now(node), moving=1.0))
+        deadline = time.monotonic() + 10.0
+        while not stops and time.monotonic() < deadline:
+            time.sleep(STATE_PERIOD)
+        node.on_joint_state(joint_state(node, before, stops[0] - STATE_PERIOD))
+        time.sleep(10 * STATE_PERIOD)
+        for _ in range(20):
+            node.on_joint_state(joint_state(node, stopped_at, now(node)))
+            time.sleep(STATE_PERIOD)
+
+    later = threading.Thread(target=deliver_the_later_states)
+    later.start()
+    try:
+        q = rest_posture(node.joint_states, node.statuses, io, node.params['execution_margin'],
+                         node.params['service_wait'])
+    finally:
+        later.join()
+    assert stops, 'the executor did not stop the moving arms'
+    np.testing.assert_allclose(q, stopped_at, atol=1e-12)
