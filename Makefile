@@ -12,9 +12,9 @@ demo: setup
 
 # pytest-xdist: each test module whole on one worker (its cell and fixtures are the
 # module's), each worker in a ROS domain of its own, the modules in test/conftest.py's
-# order. Three workers on the two cores: a fold's motion is real time, so a third
-# worker's folds fill the waits (README, Development: 9.2 min on three, 10.0 on two).
-TEST_WORKERS ?= 3
+# order. Four workers on the two cores: a fold's motion is real time, so the third
+# and fourth workers' folds fill the waits (README, Development).
+TEST_WORKERS ?= 4
 TEST_ARGS := -n $(TEST_WORKERS) --dist loadfile --no-loadscope-reorder
 
 test: setup
