@@ -25,7 +25,7 @@ default 25 ms (one lost message of the fake hardware's 100 Hz). Measured over
 DDS before this rule: the estimator stopped for 1.2 s at a time during the
 lift fitted 90 frames at poses interpolated over 0.7 s gaps (up to 12 mm off)
 and ended 14.8 % low with the truth outside its range, the residual at the
-camera's noise (test_closed_loop_ros).
+camera's noise (test_in_fold_ros).
 """
 
 import collections
