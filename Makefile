@@ -17,11 +17,12 @@ demo: setup
 TEST_WORKERS ?= 4
 TEST_ARGS := -n $(TEST_WORKERS) --dist loadfile --no-loadscope-reorder
 
+# The tests marked alone go after the others, on their own (test_service_load.py says why).
 test: setup
-	@$(RUN) python -m pytest test $(TEST_ARGS)
+	@$(RUN) python -m pytest test $(TEST_ARGS) -m "not alone" && $(RUN) python -m pytest test -m alone
 
 test-fast: setup
-	@$(RUN) python -m pytest test $(TEST_ARGS) -m "not slow"
+	@$(RUN) python -m pytest test $(TEST_ARGS) -m "not slow and not alone" && $(RUN) python -m pytest test -m "alone and not slow"
 
 bench: setup
 	@./folding-cell bench

@@ -35,7 +35,6 @@ LONGEST_MODULES = (
     'test_hysteresis.py',  # 53 s
     'test_bag_fold_outcome.py',  # 53 s: folds, then their bags
     'test_fake_hardware_twin.py',  # 39 s
-    'test_service_load.py',  # 33 s
     'test_simulation.py',  # 32 s
     'test_command_stop.py',  # 31 s: nine commands stopped by signals
     'test_executor_ros.py',  # 28 s
@@ -44,6 +43,8 @@ LONGEST_MODULES = (
 
 def pytest_configure(config):
     config.addinivalue_line('markers', 'slow: long-running test (runs in CI; skip locally with -m "not slow")')
+    config.addinivalue_line('markers', 'alone: measures what the machine gives the clients; '
+                                       '`make test` runs it after the others, on its own')
 
 
 def pytest_collection_modifyitems(items):

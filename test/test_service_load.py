@@ -12,7 +12,14 @@ import pytest
 from folding_cell.client import start_nodes
 from folding_cli.service_load import DEFAULT_REQUESTS, run_load
 
-pytestmark = pytest.mark.ros
+# Alone: a default client's reader keeps 10 responses, and the server's response writer
+# sends every response to every client reader, so a process of 50 clients takes 50 x 25
+# responses a second at the delivery's pace (5 per 0.2 s), near what rclpy's executor
+# takes on a core. Starved by other work, the clients lose their own: with the load
+# processes niced beside four busy loops 113-158 of 200 were lost (42-47 at half the
+# pace), and once in CI-like runs of the whole suite on four workers, 9 of 200. `make
+# test` runs these tests after the others, on their own; the limit is the README's.
+pytestmark = [pytest.mark.ros, pytest.mark.alone]
 
 # [s] Generous ceiling of one client's wait for its answer: a cached answer takes
 # milliseconds; the pace of 5 answers per 0.2 s sends 200 in 8 s.
