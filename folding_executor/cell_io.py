@@ -14,8 +14,9 @@ from typing import Callable
 class CellIO:
     """The node's side of a fold.
 
-    ``publish_trajectory(trajectory)`` sends a ``timing.TimedTrajectory`` to the
-    controller (its first sample, the current state, left out); ``stop_arms()``
+    ``publish_trajectory(trajectory, start=None)`` sends a ``timing.TimedTrajectory``
+    to the controller (its first sample, the current state, left out), its time 0 at
+    ``start`` on ``now()``'s clock (None: when it arrives); ``stop_arms()``
     sends the empty trajectory; ``publish_strip(msg)`` the placement (latched);
     ``now()`` is the node's clock [s], the clock of the joint states', statuses'
     and estimates' stamps; ``log`` has ``info`` and ``warning``;

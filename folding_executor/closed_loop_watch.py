@@ -212,7 +212,11 @@ class ClosedLoopWatch:
             published = self.io.now() - started
             if published + REPLAN_GAP > spliced.splice_time:
                 return self.warn(loop.late(target.name, published - now, REPLAN_GAP, spliced.splice_time))
-            self.io.publish_trajectory(remaining_trajectory(spliced.motion.trajectory, published, REPLAN_GAP))
+            # Stamped with its place on the timeline: the time it takes to reach the
+            # controller does not shift it (fake_hardware; a controller starting it on
+            # arrival, 300 ms late in CI, met arms already past its first point).
+            self.io.publish_trajectory(remaining_trajectory(spliced.motion.trajectory, published, REPLAN_GAP),
+                                       start=started + published)
         except (SpliceError, TimingError, InvalidInputError) as failure:
             loop.active = False
             return self.warn(f'closed loop: re-planning for {target.name} failed ({failure}); folded on open loop')

@@ -15,6 +15,14 @@ actuators: the commanded state is the state.
   as the controller does: quintic when positions, velocities and accelerations
   are given, cubic with positions and velocities, linear with positions only.
   Joints the trajectory does not name hold their positions.
+- A trajectory's start time (``header.stamp``; zero: on arrival) places its
+  ``time_from_start`` on the controller's clock, as the joint_trajectory_controller
+  does: a trajectory that arrives after its start has its past points dropped and
+  goes from the current state to the first point still ahead (:func:`points_ahead`).
+  A client that replaces a running motion with one that follows it up to a later
+  point (a re-planned fold) stamps it, so the time it spends on the way does not
+  shift the new motion against the old. A start ahead of the controller's clock
+  is taken as the arrival (no client of this cell sends one).
 - After the last point the arms hold it; an empty trajectory stops the arms and
   holds them where they are (that is how a cancelled fold stops).
 - ``speed_scale`` is the speed override of an industrial arm's teach pendant:
@@ -90,9 +98,19 @@ def _check_limit(name, values, bound, joint_names, tolerance):
             f'exceeds its limit {bound[joint]:.4g}')
 
 
-def validate_trajectory(command, controller_joints, limits, current_positions):
+def points_ahead(command, late):
+    """``command`` as the controller runs it when it arrives ``late`` [s] after its
+    start: the points still ahead, timed from the arrival."""
+    ahead = np.asarray(command.times, dtype=float) > late
+    fields = {name: None if getattr(command, name) is None else getattr(command, name)[ahead]
+              for name in ('positions', 'velocities', 'accelerations')}
+    return JointTrajectoryCommand(command.joint_names, command.times[ahead] - late, **fields)
+
+
+def validate_trajectory(command, controller_joints, limits, current_positions, late=0.0):
     """Raise :class:`TrajectoryRejected` with the reason if ``command`` (not empty)
-    is not a trajectory the controller may execute from ``current_positions``."""
+    is not a trajectory the controller may execute from ``current_positions``,
+    arriving ``late`` [s] after its start (its points before then are not run)."""
     names = list(command.joint_names)
     unknown = [name for name in names if name not in controller_joints]
     if unknown:
@@ -125,6 +143,12 @@ def validate_trajectory(command, controller_joints, limits, current_positions):
         _check_limit('velocity', command.velocities, velocity, names, limits.tolerance)
     if command.accelerations is not None:
         _check_limit('acceleration', command.accelerations, acceleration, names, limits.tolerance)
+    if late > 0.0:
+        if times[-1] <= late:
+            raise TrajectoryRejected(f'every point is past: it arrived {late:.3f} s after its start '
+                                     f'(header.stamp), its last point is at {times[-1]:.3f} s')
+        command = points_ahead(command, late)
+        steps = np.diff(np.concatenate(([0.0], command.times)))
     start = np.asarray(current_positions, dtype=float)[index]
     travelled = np.abs(np.diff(np.vstack((start, command.positions)), axis=0))
     if steps[0] == 0.0:
@@ -179,7 +203,8 @@ class FakeController:
     """State of the mock arms and of the trajectory being executed.
 
     ``sample(now)`` gives the joint state at time ``now`` (seconds on any
-    monotonic clock); ``command(trajectory, now)`` takes a new trajectory. Both
+    monotonic clock); ``command(trajectory, now, start)`` takes a new trajectory
+    whose time 0 is ``start`` on the same clock (None: ``now``). Both
     return the :class:`Status` when it changes, else None. ``speed_scale``
     (0..1) is the pendant's speed override.
     """
@@ -205,8 +230,11 @@ class FakeController:
         self._wall = now
         return self._time
 
-    def command(self, trajectory, now):
-        """Accept or reject ``trajectory`` (a :class:`JointTrajectoryCommand`)."""
+    def command(self, trajectory, now, start=None):
+        """Accept or reject ``trajectory`` (a :class:`JointTrajectoryCommand`) starting
+        at wall time ``start`` (None: ``now``, its arrival)."""
+        # The wall time since its start, on the trajectories' clock (the override).
+        late = 0.0 if start is None else max(now - start, 0.0) * self.speed_scale
         now = self._trajectory_time(now)
         position, velocity, acceleration = self._state_at(now)[0]
         if len(trajectory.times) == 0:
@@ -214,9 +242,11 @@ class FakeController:
             self._segments = None
             return self._report('holding', 'stopped by an empty trajectory: holding position')
         try:
-            validate_trajectory(trajectory, self.joint_names, self.limits, position)
+            validate_trajectory(trajectory, self.joint_names, self.limits, position, late)
         except TrajectoryRejected as reason:
             return Status('rejected', str(reason))
+        if late > 0.0:
+            trajectory = points_ahead(trajectory, late)
         self._segments = self._plan_segments(trajectory, now, position, velocity, acceleration)
         return self._report('executing', f'executing {len(trajectory.times)} points '
                                          f'over {trajectory.times[-1]:.3f} s')

@@ -5,7 +5,8 @@ digital twin (``strip_twin``).
 Takes ``trajectory_msgs/JointTrajectory`` on ``/dual_arm_controller/joint_trajectory``,
 publishes ``/joint_states`` at ``publish_rate`` and every change of the
 controller's state on ``/dual_arm_controller/status`` (latched). A trajectory
-starts when it arrives (``header.stamp`` is not used).
+starts at its ``header.stamp``, or when it arrives if that is zero; one that
+arrives after its start runs from the first point still ahead (``fake_hardware``).
 
 Twin: given the strip's placement on ``/folding_executor/strip`` (latched), the
 grasp path executed by each trajectory is recorded (its joints are kept too: a placement
@@ -62,6 +63,7 @@ import numpy as np
 from geometry_msgs.msg import Point
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
+from rclpy.time import Time
 from sensor_msgs.msg import JointState, PointCloud2
 from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import Marker
@@ -328,11 +330,16 @@ class FakeHardwareNode(Node):
             command = trajectory_command(msg)
         except TrajectoryRejected as reason:
             command, status = None, Status('rejected', str(reason))
+        start = Time.from_msg(msg.header.stamp)
         with self.lock:
             stamp = self.get_clock().now()
+            if start.nanoseconds and start < stamp:
+                stamp, now = start, stamp
+            else:
+                start = now = stamp
             if command is not None:
                 try:
-                    status = self.controller.command(command, stamp.nanoseconds * 1e-9)
+                    status = self.controller.command(command, now.nanoseconds * 1e-9, start.nanoseconds * 1e-9)
                 except TrajectoryRejected as reason:
                     status = Status('rejected', str(reason))
             if status.state == 'executing':

@@ -23,7 +23,7 @@ from folding_common.node_runner import run_node
 import threading
 from dataclasses import replace
 
-from builtin_interfaces.msg import Duration
+from builtin_interfaces.msg import Duration, Time
 from rclpy.action import CancelResponse, GoalResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
@@ -130,11 +130,14 @@ def service_owner(service_name):
     return service_name.strip('/').split('/')[0]
 
 
-def joint_trajectory_msg(joint_names, trajectory):
-    """The timed trajectory as a ``JointTrajectory`` (header.stamp 0: start on
-    arrival). Its first sample, the current state, is left out: the controller
-    starts from its own current state."""
+def joint_trajectory_msg(joint_names, trajectory, start=None):
+    """The timed trajectory as a ``JointTrajectory`` whose time 0 is ``start``
+    [s] (header.stamp; None: 0, start on arrival). Its first sample, the current
+    state, is left out: the controller starts from its own current state."""
     msg = JointTrajectory(joint_names=list(joint_names))
+    if start is not None:
+        nanoseconds = int(round(start * 1e9))
+        msg.header.stamp = Time(sec=nanoseconds // 10**9, nanosec=nanoseconds % 10**9)
     for t, q, qd, qdd in zip(trajectory.time[1:], trajectory.q[1:], trajectory.qd[1:], trajectory.qdd[1:]):
         nanoseconds = int(round(t * 1e9))
         msg.points.append(JointTrajectoryPoint(
@@ -170,8 +173,8 @@ class ExecutorNode(Node):
         planner = self.create_client(PlanFold, '/folding_planner/plan', callback_group=clients)
         estimator = self.create_client(EstimateMaterial, '/material_estimator/estimate', callback_group=clients)
         self.io = CellIO(
-            publish_trajectory=lambda trajectory: self.trajectory_pub.publish(
-                joint_trajectory_msg(self.cell.joint_names, trajectory)),
+            publish_trajectory=lambda trajectory, start=None: self.trajectory_pub.publish(
+                joint_trajectory_msg(self.cell.joint_names, trajectory, start)),
             stop_arms=self.stop_arms, publish_strip=strip_pub.publish, now=self.now, log=self.get_logger(),
             estimate=lambda request, what: self.call(estimator, request, what),
             plan=lambda request, what: self.call(planner, request, what))

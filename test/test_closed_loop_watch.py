@@ -40,9 +40,13 @@ class Cell:
     """The node's side of a fold, recorded."""
 
     def __init__(self):
-        self.published = []
-        self.io = CellIO(publish_trajectory=self.published.append, stop_arms=None, publish_strip=None,
+        self.published, self.starts = [], []
+        self.io = CellIO(publish_trajectory=self.publish, stop_arms=None, publish_strip=None,
                          now=time.monotonic, log=logging.getLogger(__name__), estimate=None, plan=None)
+
+    def publish(self, trajectory, start=None):
+        self.published.append(trajectory)
+        self.starts.append(start)
 
 
 def estimate(stamped, **fields):
@@ -146,8 +150,10 @@ def test_a_splice_is_published_and_a_rejected_one_goes_back_to_the_old_motion(ce
     event = watch.switch(started)
     assert event.startswith('re-planned: eta_t 1e+05 (firm) -> 5.2e+05 (pliable)')
     assert len(recorder.published) == 1 and watch.eta_t == 5.2e5 and watch.motion is not old_motion
-    # The published rest starts at the controller's current state, then REPLAN_GAP on.
+    # The published rest starts at the controller's current state, then REPLAN_GAP on,
+    # its time 0 stamped on the fold's timeline (the watch's clock is time.monotonic).
     assert recorder.published[0].time[0] == 0.0 and recorder.published[0].time[1] >= REPLAN_GAP
+    assert started + watch.replaced[1] == recorder.starts[0] <= time.monotonic()
     assert watch.switch(started) is None, 'one splice at a time, until the controller answers'
     executing = ControllerStatus(state='executing')
     assert watch.answers(executing) and not watch.answers(ControllerStatus(state='done'))

@@ -119,6 +119,60 @@ def test_the_controller_takes_the_spliced_trajectory_over_from_its_current_state
     assert worst < 1e-3
 
 
+def follow(controller, trajectory, start, end):
+    """The largest joint distance [rad] between the controller's samples from ``start``
+    to ``end`` [s] and ``trajectory``'s positions at the same times."""
+    worst = 0.0
+    for t in np.arange(start, end, 0.01):
+        (q, _, _), _ = controller.sample(t)
+        worst = max(worst, np.max(np.abs(q - [np.interp(t, trajectory.time, column) for column in trajectory.q.T])))
+    return worst
+
+
+@pytest.mark.parametrize('stamped', [True, False])
+def test_a_stamped_splice_that_reaches_the_controller_late_keeps_the_plans_timeline(cell, config, fold, spliced,
+                                                                                    stamped):
+    # CI (6899a46): the spliced rest reached a starved fake hardware about 0.3 s after
+    # it was published; started on arrival, the controller had its first point 0.04 s
+    # ahead while the arms had passed it, and rejected it (average velocity 1.03 over a
+    # limit of 1). Stamped with its place on the timeline, the controller runs it from
+    # the first point still ahead, on the plan's time.
+    _, motion, _ = fold
+    limits = limits_from_cell(cell, JointLimits.from_config(config['joint_limits'], cell.joint_names), 1e-3, 1e-3)
+    controller = FakeController(cell.joint_names, limits, cell.home)
+    names = tuple(cell.joint_names)
+    old = motion.trajectory
+    controller.command(JointTrajectoryCommand(names, old.time[1:], old.q[1:], old.qd[1:], old.qdd[1:]), 0.0)
+    # Published 0.35 s before its splice, it arrives before it: the arms are still on
+    # the part both motions share.
+    published = spliced.splice_time - 0.35
+    arrived = published + 0.3
+    for t in np.arange(0.0, arrived, 0.01):
+        controller.sample(t)
+    rest = remaining_trajectory(spliced.motion.trajectory, published, 0.04)
+    status = controller.command(JointTrajectoryCommand(names, rest.time[1:], rest.q[1:], rest.qd[1:], rest.qdd[1:]),
+                                arrived, published if stamped else None)
+    new = spliced.motion.trajectory
+    if stamped:
+        assert status.state == 'executing', status.message
+        # As test_the_controller_takes_the_spliced_trajectory_over_from_its_current_state.
+        assert follow(controller, new, arrived, new.duration) < 1e-3
+    else:
+        # On arrival's time the rest runs 0.3 s behind the plan: further from it than the
+        # executor's path tolerance (0.05 rad) allows, or refused.
+        assert status.state == 'rejected' or follow(controller, new, arrived, new.duration) > 0.05
+
+
+def test_a_trajectory_whose_points_are_all_past_on_arrival_is_rejected(cell, config):
+    limits = limits_from_cell(cell, JointLimits.from_config(config['joint_limits'], cell.joint_names), 1e-3, 1e-3)
+    controller = FakeController(cell.joint_names, limits, cell.home)
+    names = tuple(cell.joint_names)
+    home = np.tile(cell.home, (2, 1))
+    status = controller.command(JointTrajectoryCommand(names, np.array([0.1, 0.2]), home), 10.0, 9.0)
+    assert status.state == 'rejected' and 'every point is past' in status.message
+    assert controller.status.state == 'idle'
+
+
 def test_no_splice_outside_the_fold(cell, config, fold):
     placement, motion, candidate = fold
     with pytest.raises(SpliceError, match='outside the fold'):
