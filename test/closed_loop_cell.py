@@ -60,17 +60,23 @@ class Cell:
 
 
 class Probe(CellClient):
-    """The fold client, the in-fold estimates and a publisher of clouds."""
+    """The fold client, the in-fold estimates, the stamps of the camera's clouds (a
+    cloud's reader of its own, as the estimator's) and a publisher of clouds."""
 
     def __init__(self):
         from sensor_msgs.msg import PointCloud2
 
+        from folding_executor.cell_io import stamp_seconds
         from folding_interfaces.msg import InFoldEstimate
 
         super().__init__('closed_loop_probe')
         self.estimates = []
         self.node.create_subscription(InFoldEstimate, '/material_estimator/in_fold_estimate',
                                       self.estimates.append, 50)
+        self.cloud_stamps = []
+        # A fold's clouds held between spins: 40 s of the camera's 20 Hz.
+        self.node.create_subscription(PointCloud2, '/strip_camera/points',
+                                      lambda msg: self.cloud_stamps.append(stamp_seconds(msg.header.stamp)), 800)
         self.clouds = self.node.create_publisher(PointCloud2, '/strip_camera/points', 10)
 
     def fold_with_feedback(self, goal, until=None, timeout=200):

@@ -2,7 +2,8 @@
 strip camera and the estimator (closed_loop_cell.py's cell).
 
 - the in-fold estimate holds the twin's eta_m in its range at the end of the
-  forward phase, for eta_m = 5e4, 1e5, 3e5 (camera noise on, 1 mm);
+  forward phase, for eta_m = 5e4, 1e5, 3e5 (camera noise on, 1 mm), from every
+  frame the camera sent meanwhile;
 - bad clouds (NaN points, empty, another frame, too short) are ignored and
   counted, the estimate goes on;
 - an estimator stalled during the lift does not fit the frames whose joint
@@ -14,6 +15,7 @@ import pytest
 
 from closed_loop_cell import FIRM, Cell, build_in_fold_tables, fold_goal, past_forward
 from folding_cell.client import spin_until
+from folding_executor.cell_io import stamp_seconds
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
@@ -79,9 +81,18 @@ def test_the_in_fold_estimate_holds_the_twins_material_at_the_end_of_the_forward
     print(f'\neta_m {eta_m:.3g}: in-fold {last.eta:.4g} [{last.eta_min:.4g}, {last.eta_max:.4g}] '
           f'({100 * (last.eta / eta_m - 1):+.1f} %, range {100 * (last.eta_max / last.eta_min - 1):.1f} %), '
           f'{last.frames} frames, residual {1e3 * last.residual:.2f} mm')
-    assert last.eta_min <= eta_m <= last.eta_max
-    # Most frames of the forward phase were used (20 Hz over more than 10 s).
-    assert last.frames > 150 and last.trajectory_eta_t == FIRM
+    assert last.eta_min <= eta_m <= last.eta_max and last.trajectory_eta_t == FIRM
+    # Every camera frame from the first estimate to the last was used (the probe's reader
+    # counts them): none lost in the estimator's queue, none refused. How many there are
+    # is the camera's rate on this machine, not the estimator's doing: 238 frames over
+    # 11.8 s on an idle machine (20 Hz); in CI a starved fake hardware sent a quarter of
+    # that (54 used, and its live twin stalled 1.6 s).
+    first = estimates[0]
+    seen = [stamp for stamp in probe.cloud_stamps
+            if stamp_seconds(first.header.stamp) <= stamp <= stamp_seconds(last.header.stamp)]
+    assert last.frames_rejected == first.frames_rejected and last.frames - first.frames + 1 >= len(seen), \
+        (f'{last.frames - first.frames + 1} frames used of the {len(seen)} the camera sent from the first '
+         f'estimate on, {last.frames_rejected - first.frames_rejected} refused')
     # The residual is the camera's noise (1 mm, fake_hardware.yaml), not a misfit.
     assert 0.7e-3 < last.residual < 1.5e-3
     if injecting:
