@@ -71,7 +71,9 @@ if [[ ! -f "$STAMPS/cmake-paths" ]]; then
     log "repairing hard-coded paths in the wheels' CMake files"
     read -r PY_INCLUDE NP_INCLUDE < <("$VENV/bin/python" -c \
         'import sysconfig, numpy; print(sysconfig.get_paths()["include"], numpy.get_include())')
-    grep -rlE '/opt/python/cp3[0-9]+-cp3[0-9]+' "$VENV/share" --include='*.cmake' 2>/dev/null \
+    # grep's status 1 is "none left to repair" (a venv repaired before, whose
+    # requirements changed since): with pipefail it stopped the set-up there.
+    { grep -rlE '/opt/python/cp3[0-9]+-cp3[0-9]+' "$VENV/share" --include='*.cmake' 2>/dev/null || [[ $? == 1 ]]; } \
         | while read -r f; do
             sed -i -E \
                 -e "s#/opt/python/cp3[0-9]+-cp3[0-9]+/lib/python3\.[0-9]+/site-packages/numpy/_core/include#$NP_INCLUDE#g" \
