@@ -1,11 +1,13 @@
 """The closed-loop cell of the in-fold and closed-loop tests over DDS
 (test_in_fold_ros.py, test_closed_loop_ros.py): one cell at a time for a twin
 material, a probe that folds and watches the in-fold estimates, and the fold
-they send.
+they send; the module fixture ``cell`` that both modules import.
 
 The folds are the paper's 1 m strip on the firm category's bvp trajectory (a
 fold's motion is 35 s).
 """
+
+import pytest
 
 from folding_cell.client import CellClient, spin_until, start_nodes
 
@@ -23,6 +25,15 @@ def build_in_fold_tables():
     from material_estimator.in_fold_table import trajectory_tables
 
     trajectory_tables(table_etas(load_default_categories()), 1.0)
+
+
+@pytest.fixture(scope='module')
+def cell():
+    """The module's cells (:class:`Cell`), the in-fold tables built before the first."""
+    build_in_fold_tables()
+    cells = Cell()
+    yield cells
+    cells.stop()
 
 
 class Cell:

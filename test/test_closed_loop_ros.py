@@ -14,25 +14,13 @@ import math
 
 import pytest
 
-from closed_loop_cell import FIRM, PLIABLE, Cell, build_in_fold_tables, fold_goal
+from closed_loop_cell import FIRM, PLIABLE, fold_goal, cell  # noqa: F401 (the module's cell fixture)
 from folding_cell.client import set_node_parameter
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 
-@pytest.fixture(scope='module', autouse=True)
-def in_fold_tables():
-    build_in_fold_tables()
-
-
-@pytest.fixture(scope='module')
-def cell():
-    cells = Cell()
-    yield cells
-    cells.stop()
-
-
-def test_a_closed_loop_fold_of_the_wrong_category_lands_closer_than_the_open_loop_one(cell):
+def test_a_closed_loop_fold_of_the_wrong_category_lands_closer_than_the_open_loop_one(cell):  # noqa: F811
     from action_msgs.msg import GoalStatus
 
     probe = cell.get(3.0e5)
@@ -55,7 +43,7 @@ def test_a_closed_loop_fold_of_the_wrong_category_lands_closer_than_the_open_loo
     assert closed_result.in_fold_eta_min <= 3.0e5 <= closed_result.in_fold_eta_max
 
 
-def test_a_re_plan_that_misses_its_splice_is_planned_again_with_a_longer_lead(cell):
+def test_a_re_plan_that_misses_its_splice_is_planned_again_with_a_longer_lead(cell):  # noqa: F811
     import yaml
     from action_msgs.msg import GoalStatus
 
@@ -83,7 +71,7 @@ def test_a_re_plan_that_misses_its_splice_is_planned_again_with_a_longer_lead(ce
     assert phases[0] == 'forward' and phases[-1] == 'backward_b'
 
 
-def test_a_camera_that_stops_leaves_the_fold_open_loop_with_a_warning(cell):
+def test_a_camera_that_stops_leaves_the_fold_open_loop_with_a_warning(cell):  # noqa: F811
     from action_msgs.msg import GoalStatus
 
     probe = cell.get(3.0e5)

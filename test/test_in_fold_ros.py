@@ -13,23 +13,11 @@ strip camera and the estimator (closed_loop_cell.py's cell).
 import numpy as np
 import pytest
 
-from closed_loop_cell import FIRM, Cell, build_in_fold_tables, fold_goal, past_forward
+from closed_loop_cell import FIRM, fold_goal, past_forward, cell  # noqa: F401 (the module's cell fixture)
 from folding_cell.client import spin_until
 from folding_executor.cell_io import stamp_seconds
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
-
-
-@pytest.fixture(scope='module', autouse=True)
-def in_fold_tables():
-    build_in_fold_tables()
-
-
-@pytest.fixture(scope='module')
-def cell():
-    cells = Cell()
-    yield cells
-    cells.stop()
 
 
 def bad_clouds():
@@ -47,7 +35,7 @@ def bad_clouds():
 
 
 @pytest.mark.parametrize('eta_m', [5.0e4, 1.0e5, 3.0e5])
-def test_the_in_fold_estimate_holds_the_twins_material_at_the_end_of_the_forward_phase(cell, eta_m):
+def test_the_in_fold_estimate_holds_the_twins_material_at_the_end_of_the_forward_phase(cell, eta_m):  # noqa: F811
     probe = cell.get(eta_m)
     sent = 0
     injecting = eta_m == FIRM
@@ -100,7 +88,7 @@ def test_the_in_fold_estimate_holds_the_twins_material_at_the_end_of_the_forward
             f'{sent} bad clouds sent before the forward phase ended, {last.clouds_rejected} counted'
 
 
-def test_an_estimator_stalled_during_the_lift_fits_no_frame_whose_pose_was_lost(cell):
+def test_an_estimator_stalled_during_the_lift_fits_no_frame_whose_pose_was_lost(cell):  # noqa: F811
     """The estimator's process stopped (SIGSTOP) for 1.2 s in every 1.8 s of the forward phase.
     Its readers take what came meanwhile when it goes on, the newest ``depth`` of each topic:
     with 50 joint states (0.5 s) and 100 clouds (5 s), the clouds of a stall's first 0.7 s
