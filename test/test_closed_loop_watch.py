@@ -37,12 +37,16 @@ def categories():
 
 
 class Cell:
-    """The node's side of a fold, recorded."""
+    """The node's side of a fold, recorded. Its clock (``time``) stands still: on the
+    node's clock a splice computed in 154 ms of a loaded machine missed its 150 ms lead
+    (make test, four workers), and a test of what the watch does with a splice that
+    comes in time failed. A test moves it to where the fold is (``started``)."""
 
     def __init__(self):
         self.published, self.starts = [], []
+        self.time = time.monotonic()
         self.io = CellIO(publish_trajectory=self.publish, stop_arms=None, publish_strip=None,
-                         now=time.monotonic, log=logging.getLogger(__name__), estimate=None, plan=None)
+                         now=lambda: self.time, log=logging.getLogger(__name__), estimate=None, plan=None)
 
     def publish(self, trajectory, start=None):
         self.published.append(trajectory)
@@ -130,10 +134,10 @@ def test_estimates_that_stop_coming_are_warned_once_into_the_notes(cell, config,
     # The controller started at 0; a joint state stamped where estimates are expected.
     lifted = watch.expected_from + 0.1
     assert watch.take_estimates('forward', 0.0, lifted) == ''
-    # in_fold_timeout of running time later (its step caps a gap at 0.1 s: tick through it).
-    deadline = time.monotonic() + 2.0 + 0.5
-    while time.monotonic() < deadline:
-        watch.running.tick()
+    # in_fold_timeout of running time later (its step caps a gap at 0.1 s: tick through
+    # it, until it has counted that long, however long a loaded machine takes).
+    since = watch.running.tick()
+    while watch.running.tick() < since + 2.0 + 0.5:
         time.sleep(0.05)
     warning = watch.take_estimates('forward', 0.0, lifted)
     assert 'no in-fold estimate for 2 s' in warning and watch.loop.notes[-1] == warning
@@ -146,14 +150,14 @@ def test_a_splice_is_published_and_a_rejected_one_goes_back_to_the_old_motion(ce
     in_fold.append(estimate(watch.start_stamp + 0.5, **PLIABLE_READING))
     watch.take_estimates('forward', None, 0.0)
     # Decided 6 s into the fold, the forward phase (test_splice's decision).
-    started = time.monotonic() - (old_motion.approach_duration + 6.0)
+    started = recorder.time - (old_motion.approach_duration + 6.0)
     event = watch.switch(started)
     assert event.startswith('re-planned: eta_t 1e+05 (firm) -> 5.2e+05 (pliable)')
     assert len(recorder.published) == 1 and watch.eta_t == 5.2e5 and watch.motion is not old_motion
     # The published rest starts at the controller's current state, then REPLAN_GAP on,
-    # its time 0 stamped on the fold's timeline (the watch's clock is time.monotonic).
+    # its time 0 stamped on the fold's timeline: when it was published.
     assert recorder.published[0].time[0] == 0.0 and recorder.published[0].time[1] >= REPLAN_GAP
-    assert started + watch.replaced[1] == recorder.starts[0] <= time.monotonic()
+    assert started + watch.replaced[1] == recorder.starts[0] == recorder.time
     assert watch.switch(started) is None, 'one splice at a time, until the controller answers'
     executing = ControllerStatus(state='executing')
     assert watch.answers(executing) and not watch.answers(ControllerStatus(state='done'))
@@ -168,7 +172,7 @@ def test_an_executing_splice_moves_the_timeline_to_the_controllers_start(cell, c
     watch, in_fold, recorder = watch_of(cell, config, fold, categories)
     in_fold.append(estimate(watch.start_stamp + 0.5, **PLIABLE_READING))
     watch.take_estimates('forward', None, 0.0)
-    started = time.monotonic() - (watch.motion.approach_duration + 6.0)
+    started = recorder.time - (watch.motion.approach_duration + 6.0)
     watch.switch(started)
     published = watch.replaced[1]
     # The controller started the spliced rest at 1000 s of its clock: the timeline's
@@ -244,7 +248,7 @@ def own_watch(cell, config, fold, categories, plan_seconds):  # noqa: F811
 def test_the_own_trajectory_is_planned_while_the_arms_move_and_spliced_when_it_comes(
         cell, config, fold, categories):  # noqa: F811
     watch, recorder, asked = own_watch(cell, config, fold, categories, plan_seconds=0.3)
-    started = time.monotonic() - (watch.motion.approach_duration + 6.0)
+    started = recorder.time - (watch.motion.approach_duration + 6.0)
     event = watch.switch(started)
     # Asked for, not waited for: the watch goes on checking the arms meanwhile.
     assert event.startswith("planning the strip's own trajectory eta_t 3.11e+04 while folding on firm")
@@ -270,11 +274,11 @@ def test_an_own_trajectory_not_ready_before_the_forward_phase_ends_leaves_the_ca
         cell, config, fold, categories):  # noqa: F811
     watch, recorder, _ = own_watch(cell, config, fold, categories, plan_seconds=1.0)
     motion = watch.motion
-    started = time.monotonic() - (motion.approach_duration + 6.0)
+    started = recorder.time - (motion.approach_duration + 6.0)
     assert watch.switch(started).startswith('planning')
     # The forward phase ends before the plan: the splice would fall after it.
     forward_end = max(t for t, phase in zip(motion.trajectory.time, motion.sample_phase) if phase == 'forward')
-    late = time.monotonic() - forward_end
+    late = recorder.time - forward_end
     event = watch.switch(late)
     assert 'was not ready before the forward phase ended' in event and 'folded on firm (1e+05)' in event
     assert not recorder.published and watch.eta_t == FIRM and not watch.loop.switches
