@@ -44,7 +44,8 @@ def building(path, wait=True):
     Processes sharing a cache (the estimator and the planner of one cell, cells of
     concurrent test workers) each asked for the same entry at once and each built
     it: the in-fold tables of a 1 m strip are 65 s of a core. A builder checks the
-    cache again inside the block, so the ones that waited read what the first built.
+    cache again inside the block, so the ones that waited read what the first built
+    (:func:`built_once`).
     """
     with open(f'{path}.lock', 'w') as lock:
         try:
@@ -53,3 +54,21 @@ def building(path, wait=True):
             yield False
             return
         yield True
+
+
+def built_once(path, load, build, wait=True):
+    """``(entry, built)``: the cache entry ``path`` as ``load()`` reads it (None: not
+    stored), else made by ``build()`` (which stores it) while held (:func:`building`)
+    and read again once held, since the process held up may have built it.
+    ``built`` says whether this call built it; with ``wait`` False, an entry another
+    process is building gives ``(None, False)`` at once."""
+    entry = load()
+    if entry is not None:
+        return entry, False
+    with building(path, wait) as held:
+        if not held:
+            return None, False
+        entry = load()
+        if entry is not None:
+            return entry, False
+        return build(), True

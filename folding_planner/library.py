@@ -6,7 +6,7 @@ everything that determines it: eta_t, strip length, method and the strip
 model's version (a new model version never answers from an old file). Files
 are written to a temporary name and renamed, so a reader never sees half a
 file, and concurrent planners can share one library: a trajectory one of them is
-planning is waited for by the others (``paths.building``), not planned again.
+planning is waited for by the others (``paths.built_once``), not planned again.
 """
 
 import importlib
@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from folding_common.paths import building, cache_dir
+from folding_common.paths import built_once, cache_dir
 from folding_planner.simulation import Snap
 from folding_planner.strip.model import MODEL_VERSION
 from folding_planner.trajectories import FoldTrajectory, plan_trajectory
@@ -79,16 +79,14 @@ class TrajectoryLibrary:
     def plan(self, eta_t, length, method='bvp', executor=None):
         """(trajectory, from_cache): the stored one, or a new one planned and stored
         (``executor``: a pool of two processes planning it, ``plan_trajectory``)."""
-        found = self.load(eta_t, length, method)
-        if found is not None:
-            return found, True
-        with building(self._path(eta_t, length, method)):
-            found = self.load(eta_t, length, method)
-            if found is not None:
-                return found, True
+        def plan_and_store():
             trajectory = plan_trajectory(eta_t, length, method, executor=executor)
             self.store(trajectory)
-        return trajectory, False
+            return trajectory
+
+        trajectory, planned = built_once(self._path(eta_t, length, method),
+                                         lambda: self.load(eta_t, length, method), plan_and_store)
+        return trajectory, not planned
 
 
 def start_workers(processes, module):

@@ -32,7 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from folding_common.errors import SolverError
-from folding_common.paths import building, cache_dir
+from folding_common.paths import built_once, cache_dir
 from folding_planner.clamped_strip import ClampedStrip, START_LIFT
 from folding_planner.library import TrajectoryLibrary
 from folding_planner.strip.model import MODEL_VERSION, Y_REST
@@ -165,32 +165,26 @@ def trajectory_table(eta_t, length, etas=None, points=PROFILE_POINTS, library=No
     then None."""
     etas = grid() if etas is None else np.asarray(etas, dtype=float)
     path = _table_path(eta_t, length, etas, points)
-    table = load_table(path)
-    if table is not None:
-        return table
-    with building(path, wait) as held:
-        if not held:
-            return None
-        table = load_table(path)
-        if table is not None:
-            return table
-        library = library or TrajectoryLibrary.default()
-        trajectory, _ = library.plan(eta_t, length, 'bvp')
+
+    def build_and_store():
+        trajectory, _ = (library or TrajectoryLibrary.default()).plan(eta_t, length, 'bvp')
         table = build_table(trajectory, etas, points, progress)
         store_table(table, path)
-    return table
+        return table
+
+    return built_once(path, lambda: load_table(path), build_and_store, wait)[0]
 
 
 def trajectory_tables(eta_ts, length, progress=None):
     """The tables of the trajectories of ``eta_ts`` (:func:`trajectory_table` each), the
     ones no other process is building first: processes that need the same tables at once
     (two test workers, an estimator and a demo) build them between them, not one after
-    the other. ``progress(eta_t)`` is called before each table is looked for."""
+    the other. ``progress(eta_t)`` is called once per table, before it is first looked for."""
     tables = {}
     for wait in (False, True):
         for eta_t in eta_ts:
             if eta_t not in tables:
-                if progress is not None:
+                if progress is not None and not wait:
                     progress(eta_t)
                 table = trajectory_table(eta_t, length, wait=wait)
                 if table is not None:
