@@ -16,6 +16,7 @@ import os
 import signal
 import threading
 from concurrent.futures import ProcessPoolExecutor
+from multiprocessing import resource_tracker
 from dataclasses import dataclass
 
 import numpy as np
@@ -98,11 +99,26 @@ def start_workers(processes, module):
     library did not hold (a 61 MiB RSS step in mid-operation, the workers' imports on
     that plan's time). One import job per worker, submitted together, starts them all:
     none is idle before its job is done. Spawned, not forked: a fork copies no thread
-    but the one forking, and rclpy's DDS threads hold locks the child then needs."""
-    pool = ProcessPoolExecutor(processes, mp_context=multiprocessing.get_context('spawn'),
-                               initializer=init_worker)
-    for _ in range(processes):
-        pool.submit(importlib.import_module, module)
+    but the one forking, and rclpy's DDS threads hold locks the child then needs.
+
+    The workers are spawned with SIGINT blocked in this thread, a mask the children
+    inherit: a SIGINT to the node's group in the second or so before a worker's
+    initializer ignores it (Python starting, the node's module imported again by
+    spawn) raised KeyboardInterrupt there, and a cell stopped just after it came up
+    printed the worker's traceback (make test on four workers, test_cell_interface's
+    SIGTERM). The node's own SIGINT goes to its other threads meanwhile.
+    multiprocessing's resource tracker is started first: starting it unblocks SIGINT
+    in the thread that asks for it (``resource_tracker.ensure_running``), which the
+    pool's first lock does."""
+    resource_tracker.ensure_running()
+    blocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        pool = ProcessPoolExecutor(processes, mp_context=multiprocessing.get_context('spawn'),
+                                   initializer=init_worker)
+        for _ in range(processes):
+            pool.submit(importlib.import_module, module)
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
     return pool
 
 
@@ -123,6 +139,8 @@ def init_worker():
     the thread that submits a job (an executor thread; test_node_kill).
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    # Born with SIGINT blocked (start_workers): one that came meanwhile is dropped now.
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
     threading.Thread(target=_end_with, args=(multiprocessing.parent_process(),),
                      name='end with the node', daemon=True).start()
 

@@ -1,6 +1,7 @@
 """The trajectory library: stored once, keyed by everything that determines it."""
 
 import os
+import signal
 import subprocess
 import sys
 import time
@@ -8,7 +9,8 @@ import time
 import numpy as np
 
 from folding_common.paths import building
-from folding_planner.library import TrajectoryLibrary, library_key
+from folding_cli.soak import children
+from folding_planner.library import TrajectoryLibrary, library_key, start_workers, stop_workers
 
 
 def test_a_stored_trajectory_comes_back_identical(tmp_path):
@@ -78,3 +80,23 @@ def test_an_entry_being_built_elsewhere_is_skipped_when_asked_not_to_wait(tmp_pa
         busy = subprocess.run([sys.executable, '-c', ask], capture_output=True, text=True, timeout=60)
     free = subprocess.run([sys.executable, '-c', ask], capture_output=True, text=True, timeout=60)
     assert (busy.stdout.strip(), free.stdout.strip()) == ('False', 'True'), busy.stderr + free.stderr
+
+
+def test_workers_sent_sigint_while_they_start_keep_running_without_a_traceback(capfd):
+    """The bring-up's SIGINT reaches a node's whole process group, its workers too, also
+    in the second after they were spawned, before their initializer ignores it
+    (start_workers): then a worker died in spawn's bootstrap with KeyboardInterrupt,
+    and its traceback was in the output of a cell stopped just after it came up."""
+    before = set(children(os.getpid()))
+    pool = start_workers(2, 'folding_planner.simulation')
+    try:
+        # start_workers does not wait for the workers: they are still starting Python.
+        workers = set(children(os.getpid())) - before
+        assert workers, 'no worker process found'
+        for pid in workers:
+            os.kill(pid, signal.SIGINT)
+        answered = {pool.submit(os.getpid).result(timeout=120) for _ in range(8)}
+        assert answered <= workers
+    finally:
+        stop_workers(pool, kill=False)
+    assert 'KeyboardInterrupt' not in capfd.readouterr().err
