@@ -10,24 +10,31 @@ import pytest
 from folding_workcell.strip_camera import CameraModel, observe_profile
 from folding_planner.clamped_strip import ClampedStrip
 from folding_planner.simulation import pose_at
-from folding_planner.trajectories import plan_trajectory
+from folding_planner.library import TrajectoryLibrary
 from material_estimator.in_fold_fit import FrameRejected, InFoldFit
-from material_estimator.in_fold_table import build_table, grid, load_table, store_table
+from material_estimator.in_fold_table import load_table, store_table, trajectory_table
 
 # The camera of config/fake_hardware.yaml: 5 mm between points, 1 mm noise.
 CAMERA = CameraModel(point_spacing=0.005, occlusion_radius=0.05, dropout=0.05, noise=1e-3)
 
 
+def library_trajectory(eta_t):
+    """The 1 m strip's bvp trajectory of ``eta_t``, from the session's library."""
+    return TrajectoryLibrary.default().plan(eta_t, 1.0, 'bvp')[0]
+
+
 @pytest.fixture(scope='module')
 def firm():
-    return plan_trajectory(1.0e5, 1.0, 'bvp')
+    return library_trajectory(1.0e5)
 
 
 @pytest.fixture(scope='module')
-def table(firm):
-    """Eight materials from 5e4 to 5e5: neighbours a ratio of 1.39 apart, as on the
-    estimator's grid (in_fold_table.GRID_POINTS over two decades)."""
-    return build_table(firm, grid(5e4, 5e5, 8))
+def table():
+    """The estimator's own table of the firm trajectory: 15 materials over 1e4 to 1e6,
+    neighbours a ratio of 1.39 apart (in_fold_table's grid), from the session's cache,
+    where the DDS modules' estimators find it too (built once for the session, not
+    again here: 33 s of a worker under the suite's load)."""
+    return trajectory_table(1.0e5, 1.0)
 
 
 def frames(trajectory, eta_m, camera, seed, step=0.7, end=None):
@@ -127,8 +134,8 @@ def test_tables_are_stored_and_loaded_unchanged(table, tmp_path):
 def test_after_a_splice_the_frames_are_fitted_on_the_trajectory_the_gripper_follows(firm, table):
     """A re-plan splices the fold onto another category's trajectory: the frames after it
     are located on that one, though the poses before it all lay on the first."""
-    pliable = plan_trajectory(5.2e5, 1.0, 'bvp')
-    fit = InFoldFit([table, build_table(pliable, grid(5e4, 5e5, 8))], noise=1e-3,
+    pliable = library_trajectory(5.2e5)
+    fit = InFoldFit([table, trajectory_table(pliable.eta_t, 1.0)], noise=1e-3,
                     systematic=0.0, pose_tolerance=1e-3, outlier_distance=0.02)
     forward_end = table.first_sample + table.rows - 1
     splice = forward_end // 3
@@ -146,13 +153,14 @@ def test_after_a_splice_the_frames_are_fitted_on_the_trajectory_the_gripper_foll
             except FrameRejected:
                 rejected += 1
     after = [on for followed, on in located if followed == pliable.eta_t]
-    # Measured: all 175 frames after the splice are used; 119 were while the sums over every
-    # pose so far still chose the firm table (the rejections of a wrong choice).
+    # Measured on the estimator's tables: all 175 frames after the splice are used, 32 of
+    # the whole fold's rejected (119 on tables of 8 materials, while the sums over every pose
+    # so far still chose the firm table: the rejections of a wrong choice).
     assert len(after) > 0.9 * len(np.arange(splice, forward_end - 2, 0.7))
     assert set(after) == {pliable.eta_t}
     assert {on for followed, on in located if followed == firm.eta_t} == {firm.eta_t}
     # Past the firm forward phase the medium one's runs on beside it: no switch there.
-    medium = build_table(plan_trajectory(1.9e5, 1.0, 'bvp'), grid(5e4, 5e5, 8))
+    medium = trajectory_table(1.9e5, 1.0)
     fit = InFoldFit([table, medium], noise=1e-3, systematic=0.0, pose_tolerance=1e-3,
                     outlier_distance=0.02)
     on = set()
