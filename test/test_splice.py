@@ -91,32 +91,14 @@ def test_the_grasped_edge_stays_below_its_speed_cap_through_the_transition(cell,
     assert speed.max() <= config['timing']['grasp_speed_max'] * 1.05
 
 
-def test_the_controller_takes_the_spliced_trajectory_over_from_its_current_state(cell, config, fold, spliced):
-    _, motion, _ = fold
+def controller_on(cell, config, motion):
+    """``(controller, joint names)``: the fake controller running ``motion`` from 0 s."""
     limits = limits_from_cell(cell, JointLimits.from_config(config['joint_limits'], cell.joint_names), 1e-3, 1e-3)
     controller = FakeController(cell.joint_names, limits, cell.home)
     names = tuple(cell.joint_names)
     old = motion.trajectory
     controller.command(JointTrajectoryCommand(names, old.time[1:], old.q[1:], old.qd[1:], old.qdd[1:]), 0.0)
-    published = spliced.splice_time - 0.1
-    for t in np.arange(0.0, published, 0.01):
-        controller.sample(t)
-    before, _ = controller.sample(published)
-    rest = remaining_trajectory(spliced.motion.trajectory, published, 0.04)
-    status = controller.command(JointTrajectoryCommand(names, rest.time[1:], rest.q[1:], rest.qd[1:], rest.qdd[1:]),
-                                published)
-    assert status.state == 'executing'
-    after, _ = controller.sample(published)
-    for was, now in zip(before, after):
-        np.testing.assert_allclose(now, was, atol=1e-12)
-    new = spliced.motion.trajectory
-    worst = 0.0
-    for t in np.arange(published, new.duration, 0.01):
-        (q, _, _), _ = controller.sample(t)
-        worst = max(worst, np.max(np.abs(q - [np.interp(t, new.time, column) for column in new.q.T])))
-    # The executor's path tolerance is 0.05 rad; the controller's quintic
-    # interpolation between 20 ms samples stays far inside it.
-    assert worst < 1e-3
+    return controller, names
 
 
 def follow(controller, trajectory, start, end):
@@ -129,6 +111,25 @@ def follow(controller, trajectory, start, end):
     return worst
 
 
+def test_the_controller_takes_the_spliced_trajectory_over_from_its_current_state(cell, config, fold, spliced):
+    controller, names = controller_on(cell, config, fold[1])
+    published = spliced.splice_time - 0.1
+    for t in np.arange(0.0, published, 0.01):
+        controller.sample(t)
+    before, _ = controller.sample(published)
+    rest = remaining_trajectory(spliced.motion.trajectory, published, 0.04)
+    status = controller.command(JointTrajectoryCommand(names, rest.time[1:], rest.q[1:], rest.qd[1:], rest.qdd[1:]),
+                                published)
+    assert status.state == 'executing'
+    after, _ = controller.sample(published)
+    for was, now in zip(before, after):
+        np.testing.assert_allclose(now, was, atol=1e-12)
+    new = spliced.motion.trajectory
+    # The executor's path tolerance is 0.05 rad; the controller's quintic
+    # interpolation between 20 ms samples stays far inside it.
+    assert follow(controller, new, published, new.duration) < 1e-3
+
+
 @pytest.mark.parametrize('stamped', [True, False])
 def test_a_stamped_splice_that_reaches_the_controller_late_keeps_the_plans_timeline(cell, config, fold, spliced,
                                                                                     stamped):
@@ -137,12 +138,7 @@ def test_a_stamped_splice_that_reaches_the_controller_late_keeps_the_plans_timel
     # ahead while the arms had passed it, and rejected it (average velocity 1.03 over a
     # limit of 1). Stamped with its place on the timeline, the controller runs it from
     # the first point still ahead, on the plan's time.
-    _, motion, _ = fold
-    limits = limits_from_cell(cell, JointLimits.from_config(config['joint_limits'], cell.joint_names), 1e-3, 1e-3)
-    controller = FakeController(cell.joint_names, limits, cell.home)
-    names = tuple(cell.joint_names)
-    old = motion.trajectory
-    controller.command(JointTrajectoryCommand(names, old.time[1:], old.q[1:], old.qd[1:], old.qdd[1:]), 0.0)
+    controller, names = controller_on(cell, config, fold[1])
     # Published 0.35 s before its splice, it arrives before it: the arms are still on
     # the part both motions share.
     published = spliced.splice_time - 0.35
