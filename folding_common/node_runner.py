@@ -139,12 +139,15 @@ def run_node(node_factory, node_name, specs, argv=None, threads=None):
             executor.spin_until_future_complete(done)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except RuntimeError:
+    except RuntimeError as exc:
         # rclpy's signal handler shuts the context down from another thread; an
         # executor building its wait set at that moment raises RCLError ("the
         # given context is not valid", ros2/rclpy#968, caught likewise by
-        # ros2cli): a stop, not a failure. With the context still up it is one.
-        if rclpy.ok():
+        # ros2cli): a stop, not a failure. With the context still up it is one,
+        # unless it came of the stop's KeyboardInterrupt: raised inside threading's
+        # lock code, it left a lock to fail on its way out (the recorder's SIGINT in
+        # a fresh-clone make test: "release unlocked lock", exit 1).
+        if rclpy.ok() and not isinstance(exc.__context__, KeyboardInterrupt):
             raise
     except (ParameterFileError, FoldingCellError) as exc:
         print(f'{node_name}: {exc}', file=sys.stderr)

@@ -75,3 +75,39 @@ def test_sigint_and_sigterm_interrupt_the_node_until_its_stop_even_with_sigint_i
     assert done.stdout.splitlines() == [
         'SIGINT False KeyboardInterrupt', 'SIGTERM False KeyboardInterrupt',
         'SIGINT True nothing', 'SIGTERM True nothing'], done.stdout + done.stderr
+
+
+# A node whose spin raises RuntimeError: as the stop's KeyboardInterrupt leaves it when
+# raised inside threading's lock code ("release unlocked lock", the recorder's SIGINT in a
+# fresh-clone make test), or by itself.
+RUNTIME_ERROR_IN_SPIN = '''
+import sys
+from folding_common.node_runner import run_node
+from rclpy.node import Node
+
+class Failing(Node):
+    def __init__(self):
+        super().__init__('failing_in_spin')
+        self.executor_threads = 1
+        self.create_timer(0.01, self.tick)
+
+    def tick(self):
+        if sys.argv[1] == 'interrupted':
+            try:
+                raise KeyboardInterrupt('SIGINT')
+            except KeyboardInterrupt:
+                raise RuntimeError('release unlocked lock')
+        raise RuntimeError('a failure of its own')
+
+sys.exit(run_node(Failing, 'failing_in_spin', (), argv=['failing_in_spin']))
+'''
+
+
+@pytest.mark.parametrize('how, stopped', [('interrupted', True), ('failing', False)])
+def test_a_runtime_error_of_the_stops_keyboard_interrupt_is_a_stop_and_any_other_a_failure(how, stopped):
+    done = subprocess.run([sys.executable, '-c', RUNTIME_ERROR_IN_SPIN, how], capture_output=True,
+                          text=True, timeout=120)
+    if stopped:
+        assert done.returncode == 0 and 'Traceback' not in done.stderr, done.stderr
+    else:
+        assert done.returncode != 0 and 'a failure of its own' in done.stderr, done.stderr
