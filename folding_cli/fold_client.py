@@ -74,8 +74,16 @@ def send_fold(strip, eta_t=0.0, h_m=0.0, method='', server_timeout=10.0, progres
             response = wait_for_result(node, handle)
         except KeyboardInterrupt:
             print('\nfold: cancelling; the arms stop where they are', file=sys.stderr)
-            _spin_until(node, handle.cancel_goal_async(), 10.0, 'cancellation')
-            response = wait_for_result(node, handle, timeout=30.0)
+            try:
+                _spin_until(node, handle.cancel_goal_async(), 10.0, 'cancellation')
+                response = wait_for_result(node, handle, timeout=30.0)
+            except FoldClientError as reason:
+                # Interrupted it stays, answered or not: a command that brought the cell
+                # up stops its nodes on the same signal (folding_cli.stopping), the
+                # executor too, which may never answer (demo SIGINT in a fresh-clone
+                # make test: 10 s waited, then exit 1 instead of 130).
+                print(f'fold: {reason} (a cell stopping does not answer)', file=sys.stderr)
+                raise KeyboardInterrupt from None
         return result_dict(response.result)
     finally:
         bar.close()
