@@ -212,13 +212,14 @@ class ClosedLoop:
         return (f'closed loop: no in-fold estimate for {self.timeout:g} s of the forward phase '
                 f'(is the strip camera publishing?); folding on open loop')
 
-    def late(self, category, took, gap, splice_time):
+    def late(self, category, took, gap, splice_time, what='took'):
         """A re-plan to ``category`` that took ``took`` s and needs ``gap`` s to reach
         the controller missed its splice at ``splice_time`` [s]: the next attempt's
-        lead (``LATE_LEAD_FACTOR``); the note saying so."""
+        lead (``LATE_LEAD_FACTOR``); the note saying so (``what`` the re-plan did in
+        ``took``)."""
         missed = self.lead
         self.lead = LATE_LEAD_FACTOR * max(took + gap, missed)
-        return (f'closed loop: the re-plan for {category} took {1e3 * took:.0f} ms, past its splice at '
+        return (f'closed loop: the re-plan for {category} {what} {1e3 * took:.0f} ms, past its splice at '
                 f'{splice_time:.2f} s ({1e3 * missed:.0f} ms lead); planning it again with a '
                 f'{1e3 * self.lead:.0f} ms lead')
 

@@ -241,7 +241,14 @@ class ClosedLoopWatch:
     def answer(self, status, started):
         """The controller's answer to the splice: ``executing`` moves the timeline's
         origin to where it started it, ``rejected`` goes back to the old motion;
-        the timeline's start stamp."""
+        the timeline's start stamp.
+
+        A splice rejected when it reached the controller after its transition had
+        begun (the rejection's stamp) is late, as a re-plan that took too long: the
+        arms had left the path the two motions share, and the controller refused the
+        way back to it (fresh-clone make test beside a busy core: delivered 0.19 s
+        after publishing, "r1_wrist_3_joint average velocity 5.124 exceeds its limit
+        2"). The decision still holds: it is planned again with a longer lead."""
         old_motion, published = self.replaced
         self.replaced = None
         if status.state == 'executing':
@@ -249,8 +256,13 @@ class ClosedLoopWatch:
         loop = self.loop
         switch = loop.switches.pop()
         loop.current = category_of_trajectory(loop.categories, switch.old_eta_t)
+        self.motion, self.eta_t = old_motion, switch.old_eta_t
+        reached = stamp_seconds(status.stamp) - started
+        if reached > switch.time:
+            self.warn(loop.late(switch.new_category, switch.latency + reached - published, REPLAN_GAP,
+                                switch.time, what='reached the controller'))
+            return started
         loop.active = False
         self.warn(f'closed loop: the controller rejected the re-planned trajectory ({status.message}); '
                   'folding on the old one')
-        self.motion, self.eta_t = old_motion, switch.old_eta_t
         return started

@@ -324,24 +324,24 @@ class FakeHardwareNode(Node):
         self.marker_pub.publish(marker)
 
     def on_trajectory(self, msg):
-        # The status is stamped with the time the trajectory started: the
-        # origin of its time_from_start for anyone following it.
+        # An accepted trajectory's status is stamped with the time it started: the
+        # origin of its time_from_start for anyone following it; a rejection with
+        # the time it came.
         try:
             command = trajectory_command(msg)
         except TrajectoryRejected as reason:
             command, status = None, Status('rejected', str(reason))
         start = Time.from_msg(msg.header.stamp)
         with self.lock:
-            stamp = self.get_clock().now()
-            if start.nanoseconds and start < stamp:
-                stamp, now = start, stamp
-            else:
-                start = now = stamp
+            now = self.get_clock().now()
+            if not (start.nanoseconds and start < now):
+                start = now
             if command is not None:
                 try:
                     status = self.controller.command(command, now.nanoseconds * 1e-9, start.nanoseconds * 1e-9)
                 except TrajectoryRejected as reason:
                     status = Status('rejected', str(reason))
+            stamp = start if status.state == 'executing' else now
             if status.state == 'executing':
                 # A trajectory that replaces a running one (a re-planned fold)
                 # continues the executed path; one that starts from rest begins it.

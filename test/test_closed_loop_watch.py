@@ -168,6 +168,28 @@ def test_a_splice_is_published_and_a_rejected_one_goes_back_to_the_old_motion(ce
     assert not watch.answers(executing)
 
 
+def test_a_splice_rejected_after_it_reached_the_controller_past_its_splice_is_planned_again(
+        cell, config, fold, categories):  # noqa: F811
+    watch, in_fold, recorder = watch_of(cell, config, fold, categories)
+    old_motion = watch.motion
+    in_fold.append(estimate(watch.start_stamp + 0.5, **PLIABLE_READING))
+    watch.take_estimates('forward', None, 0.0)
+    started = recorder.time - (old_motion.approach_duration + 6.0)
+    watch.switch(started)
+    splice_time = watch.loop.switches[-1].time
+    # Delivered 0.19 s after it was published, past its splice (fresh-clone make test).
+    came = started + splice_time + 0.05
+    rejected = ControllerStatus(state='rejected', stamp=stamp(came), message='point 0: too fast')
+    assert watch.answer(rejected, started) == started
+    assert watch.motion is old_motion and watch.eta_t == FIRM and not watch.loop.switches
+    assert watch.loop.active and watch.loop.lead > LEAD
+    assert 'reached the controller' in watch.loop.notes[-1] and 'planning it again' in watch.loop.notes[-1]
+    # The decision holds: the next check splices again, with the longer lead.
+    recorder.time += 0.1
+    assert watch.switch(started).startswith('re-planned: eta_t 1e+05 (firm) -> 5.2e+05 (pliable)')
+    assert watch.loop.switches[-1].time >= recorder.time - started + watch.loop.lead - 1e-9
+
+
 def test_an_executing_splice_moves_the_timeline_to_the_controllers_start(cell, config, fold, categories):  # noqa: F811
     watch, in_fold, recorder = watch_of(cell, config, fold, categories)
     in_fold.append(estimate(watch.start_stamp + 0.5, **PLIABLE_READING))
