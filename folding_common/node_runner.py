@@ -1,25 +1,41 @@
 """Run one node of the cell: parameters checked first, clean stop on signals.
 
-Stop: SIGINT and SIGTERM raise KeyboardInterrupt in the main thread
-(:class:`StopSignals`), the executor returns, the node is destroyed, so
-stopping a node prints no traceback and leaves no thread behind. rclpy's own
-handlers, installed over these by ``rclpy.init``, call them, then wake the
-executor (a guard condition) and only then shut the context down. That order
-is why the exception is needed: an executor woken before the shutdown finds
-the context valid and waits again, with no timeout, and a node that nothing
-else wakes (the planner: no timer, no subscription) never stops. Python raises
-KeyboardInterrupt on SIGINT only when the process did not start with SIGINT
-ignored, and a non-interactive shell starts its background jobs so (POSIX),
-and everything they start: a CI run's nodes. Measured there (planner started
-with SIGINT ignored, idle, stopped as ``CellProcesses.stop`` does): 6 of 60
-were still spinning 10 s after SIGINT, the main thread in ``rcl_wait``; SIGTERM
-then ended 5 and left one deadlocked in its interpreter's exit (-9 after
-SIGKILL; ``folding_planner.node``). With StopSignals: 0 of 60.
+Stop: the executor spins in a thread of its own; the main thread waits for it
+and for a stop signal. SIGINT and SIGTERM only note the stop (:class:`StopSignals`);
+the main thread then completes the future the spin waits on and wakes the
+executor, the spin returns, the node is destroyed, so stopping a node prints no
+traceback and leaves no thread behind.
 
-Once the stop has begun a further signal raises nothing, so ``destroy_node``
-runs to its end; the interpreter's exit then joins the executor's threads and
-a process pool's manager thread, so ``destroy_node`` must end the work they
-wait for rather than wait for it (``folding_planner.node``: its running plans).
+Why a flag and a wake, not an exception: an exception raised by a signal
+handler lands at whatever bytecode the main thread runs, and a spinning main
+thread runs rclpy's executor, inside ``threading``'s locks. Raised there, it
+left a lock unreleased: measured in fresh-clone ``make test`` runs beside a
+busy core, the recorder's SIGINT once ended in "release unlocked lock" (exit 1)
+and once in a process that closed its bag and then never exited (60 s; its
+interpreter's exit joined an executor thread waiting on such a lock). While
+the node is built nothing spins yet, so there a signal still raises
+KeyboardInterrupt: a node stopped while it loads stops at once.
+
+Why the wake: rclpy's own handlers, installed over these by ``rclpy.init``,
+call them, then wake the executor (a guard condition) and only then shut the
+context down. An executor woken before the shutdown finds the context valid and
+waits again, with no timeout, and a node that nothing else wakes (the planner:
+no timer, no subscription) never stops. Python calls a handler on SIGINT only
+when the process did not start with SIGINT ignored, and a non-interactive shell
+starts its background jobs so (POSIX), and everything they start: a CI run's
+nodes. Measured there (planner started with SIGINT ignored, idle, stopped as
+``CellProcesses.stop`` does): 6 of 60 were still spinning 10 s after SIGINT,
+the main thread in ``rcl_wait``; SIGTERM then ended 5 and left one deadlocked
+in its interpreter's exit (-9 after SIGKILL; ``folding_planner.node``). So
+StopSignals installs the handlers whatever the process inherited, and the main
+thread wakes the executor after the stop's future is done, until the spin has
+returned (test_reliability_stop).
+
+After the spin has returned a further signal changes nothing, so
+``destroy_node`` runs to its end; the interpreter's exit then joins the
+executor's threads and a process pool's manager thread, so ``destroy_node`` must
+end the work they wait for rather than wait for it (``folding_planner.node``:
+its running plans).
 
 Memory: glibc's malloc keeps what a fold frees for the next one, but two of its
 defaults let that free space grow instead of being reused. Each thread that
@@ -50,6 +66,7 @@ soak``, 40, 40 and 100 folds), by 1.6 MiB with two (40 folds).
 import ctypes
 import signal
 import sys
+import threading
 
 from folding_common.errors import FoldingCellError
 from folding_common.params import (
@@ -80,23 +97,72 @@ configure_malloc()
 
 
 class StopSignals:
-    """The Python handler of SIGINT and SIGTERM: KeyboardInterrupt until :meth:`stop`
-    (module docstring). Installed before ``rclpy.init``, whose handlers call it."""
+    """The Python handler of SIGINT and SIGTERM (module docstring): KeyboardInterrupt
+    while the node is built, then only the first signal's name in :attr:`requested`.
+    Installed before ``rclpy.init``, whose handlers call it."""
 
     SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
     def __init__(self):
-        self.stopping = False
+        self.requested = None
+        self.raising = True
         for signum in self.SIGNALS:
             signal.signal(signum, self)
 
     def __call__(self, signum, frame):
-        if not self.stopping:
-            raise KeyboardInterrupt(signal.Signals(signum).name)
+        if self.requested is None:
+            self.requested = signal.Signals(signum).name
+        if self.raising:
+            raise KeyboardInterrupt(self.requested)
+
+    def spinning(self):
+        """The executor is about to spin: signals raise nothing from now on."""
+        self.raising = False
+
+
+# [s] How long a stop signal waits at most for the main thread to act on it: the
+# period of its check between the waits for the spin thread (a signal interrupts a
+# wait only to run the handler, which then goes on waiting, PEP 475).
+STOP_CHECK_PERIOD = 0.1
+
+
+class Spin(threading.Thread):
+    """``executor.spin_until_future_complete(stop)`` in a thread of its own, where
+    ``stop`` completes with the node's own ``done`` future or on :meth:`stop`; what the
+    spin raised is raised again by :meth:`result`."""
+
+    def __init__(self, executor, done=None):
+        from rclpy.task import Future
+
+        super().__init__(name='spin')
+        self.executor = executor
+        self.stopped = Future()
+        if done is not None:
+            done.add_done_callback(lambda _: self.stop())
+        self.error = None
+
+    def run(self):
+        try:
+            self.executor.spin_until_future_complete(self.stopped)
+        except BaseException as exc:
+            self.error = exc
 
     def stop(self):
-        """The stop has begun: later signals raise nothing."""
-        self.stopping = True
+        if not self.stopped.done():
+            self.stopped.set_result(True)
+
+    def wait(self, signals):
+        """Until the spin returns; after a stop signal, stop and wake it at each check
+        (module docstring: a wake may come before the context's shutdown)."""
+        while self.is_alive():
+            if signals.requested is not None:
+                self.stop()
+                self.executor.wake()
+            self.join(STOP_CHECK_PERIOD)
+
+    def result(self):
+        if self.error is not None:
+            raise self.error
 
 
 def run_node(node_factory, node_name, specs, argv=None, threads=None):
@@ -132,28 +198,25 @@ def run_node(node_factory, node_name, specs, argv=None, threads=None):
         threads = getattr(node, 'executor_threads', None) or threads
         executor = SingleThreadedExecutor() if threads == 1 else MultiThreadedExecutor(num_threads=threads)
         executor.add_node(node)
-        done = getattr(node, 'done', None)
-        if done is None:
-            executor.spin()
-        else:
-            executor.spin_until_future_complete(done)
+        spin = Spin(executor, getattr(node, 'done', None))
+        signals.spinning()
+        spin.start()
+        spin.wait(signals)
+        spin.result()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except RuntimeError as exc:
+    except RuntimeError:
         # rclpy's signal handler shuts the context down from another thread; an
         # executor building its wait set at that moment raises RCLError ("the
         # given context is not valid", ros2/rclpy#968, caught likewise by
-        # ros2cli): a stop, not a failure. With the context still up it is one,
-        # unless it came of the stop's KeyboardInterrupt: raised inside threading's
-        # lock code, it left a lock to fail on its way out (the recorder's SIGINT in
-        # a fresh-clone make test: "release unlocked lock", exit 1).
-        if rclpy.ok() and not isinstance(exc.__context__, KeyboardInterrupt):
+        # ros2cli): a stop, not a failure. With the context still up it is one.
+        if rclpy.ok():
             raise
     except (ParameterFileError, FoldingCellError) as exc:
         print(f'{node_name}: {exc}', file=sys.stderr)
         return 2
     finally:
-        signals.stop()
+        signals.spinning()
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()

@@ -1,7 +1,8 @@
 """The node runner's malloc settings hold in a node's process: every node module imports
 ``folding_common.node_runner`` before the libraries that start threads (numpy's and
 scipy's OpenBLAS), so no thread makes a malloc arena before the limit is set. Its stop
-signals raise KeyboardInterrupt whatever the node inherited, until the stop begins."""
+signals reach the node whatever it inherited, and a node spun in its own thread fails,
+ends or stops as it would in the main thread."""
 
 import platform
 import signal
@@ -48,66 +49,76 @@ def test_node_module_import_keeps_the_arena_limit(module):
     assert heaps <= MALLOC_ARENAS, f'{module}: {heaps} malloc arenas after import ({threads} threads)'
 
 
-# Raises each stop signal in a process whose SIGINT was ignored when it started, before and
-# after the stop has begun, and prints what each raised.
+# Raises each stop signal in a process whose SIGINT was ignored when it started, while the
+# node is built and once it spins, and prints what each raised and the stop it noted.
 SIGNALS_RAISED = '''
 import signal
 from folding_common.node_runner import StopSignals
 signals = StopSignals()
-for stopping in (False, True):
-    if stopping:
-        signals.stop()
-    for signum in (signal.SIGINT, signal.SIGTERM):
+for spinning in (False, True):
+    if spinning:
+        signals.spinning()
+    for signum in (signal.SIGTERM, signal.SIGINT):
         try:
             signal.raise_signal(signum)
-            print(signum.name, stopping, 'nothing')
+            print(signum.name, spinning, 'nothing', signals.requested)
         except KeyboardInterrupt:
-            print(signum.name, stopping, 'KeyboardInterrupt')
+            print(signum.name, spinning, 'KeyboardInterrupt', signals.requested)
 '''
 
 
-def test_sigint_and_sigterm_interrupt_the_node_until_its_stop_even_with_sigint_ignored_at_start():
+def test_stop_signals_interrupt_the_node_being_built_and_only_note_the_stop_once_it_spins():
     # A non-interactive shell starts its background jobs with SIGINT ignored (POSIX), and
-    # Python then leaves SIGINT ignored: rclpy's handler had no KeyboardInterrupt to call.
+    # Python then leaves SIGINT ignored: rclpy's handler had nothing to call. Once the
+    # executor spins, an exception from a handler would land inside its locks (the
+    # node_runner docstring): the first signal's name is the stop.
     done = subprocess.run([sys.executable, '-c', SIGNALS_RAISED], capture_output=True, text=True,
                           timeout=120, check=True,
                           preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
     assert done.stdout.splitlines() == [
-        'SIGINT False KeyboardInterrupt', 'SIGTERM False KeyboardInterrupt',
-        'SIGINT True nothing', 'SIGTERM True nothing'], done.stdout + done.stderr
+        'SIGTERM False KeyboardInterrupt SIGTERM', 'SIGINT False KeyboardInterrupt SIGTERM',
+        'SIGTERM True nothing SIGTERM', 'SIGINT True nothing SIGTERM'], done.stdout + done.stderr
 
 
-# A node whose spin raises RuntimeError: as the stop's KeyboardInterrupt leaves it when
-# raised inside threading's lock code ("release unlocked lock", the recorder's SIGINT in a
-# fresh-clone make test), or by itself.
-RUNTIME_ERROR_IN_SPIN = '''
-import sys
+# A node whose spin raises RuntimeError of its own, or that ends by itself (its done
+# future), or that spins until SIGTERM.
+NODE_THAT = '''
+import os, signal, sys
 from folding_common.node_runner import run_node
 from rclpy.node import Node
+from rclpy.task import Future
 
-class Failing(Node):
+class Ending(Node):
     def __init__(self):
-        super().__init__('failing_in_spin')
-        self.executor_threads = 1
+        super().__init__('ending')
+        self.executor_threads = int(sys.argv[2])
+        self.done = Future()
         self.create_timer(0.01, self.tick)
 
     def tick(self):
-        if sys.argv[1] == 'interrupted':
-            try:
-                raise KeyboardInterrupt('SIGINT')
-            except KeyboardInterrupt:
-                raise RuntimeError('release unlocked lock')
-        raise RuntimeError('a failure of its own')
+        if sys.argv[1] == 'fails':
+            raise RuntimeError('a failure of its own')
+        if sys.argv[1] == 'ends':
+            self.done.set_result(True)
+        else:
+            os.kill(os.getpid(), signal.SIGTERM)
 
-sys.exit(run_node(Failing, 'failing_in_spin', (), argv=['failing_in_spin']))
+    def destroy_node(self):
+        print('destroyed')
+        super().destroy_node()
+
+sys.exit(run_node(Ending, 'ending', (), argv=['ending']))
 '''
 
 
-@pytest.mark.parametrize('how, stopped', [('interrupted', True), ('failing', False)])
-def test_a_runtime_error_of_the_stops_keyboard_interrupt_is_a_stop_and_any_other_a_failure(how, stopped):
-    done = subprocess.run([sys.executable, '-c', RUNTIME_ERROR_IN_SPIN, how], capture_output=True,
-                          text=True, timeout=120)
-    if stopped:
-        assert done.returncode == 0 and 'Traceback' not in done.stderr, done.stderr
+@pytest.mark.parametrize('threads', [1, 2])
+@pytest.mark.parametrize('how, code', [('fails', 1), ('ends', 0), ('is_stopped', 0)])
+def test_a_node_spun_in_its_thread_fails_ends_or_stops_as_the_main_thread_would(how, code, threads):
+    done = subprocess.run([sys.executable, '-c', NODE_THAT, how, str(threads)],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == code, done.stderr
+    assert done.stdout.splitlines() == ['destroyed'], done.stdout + done.stderr
+    if code:
+        assert 'a failure of its own' in done.stderr, done.stderr
     else:
-        assert done.returncode != 0 and 'a failure of its own' in done.stderr, done.stderr
+        assert 'Traceback' not in done.stderr, done.stderr

@@ -147,7 +147,8 @@ def test_a_planner_started_with_sigint_ignored_stops_on_sigint(tmp_path):
     """A non-interactive shell starts its background jobs with SIGINT ignored (POSIX), and
     so everything they start: then only rclpy's wake-up of the executor, which can come
     before the context's shutdown, stopped the idle planner (6 of 60 stops missed it
-    before folding_common.node_runner.StopSignals; the module docstring there)."""
+    before folding_common.node_runner.StopSignals and its wake after the stop; the module
+    docstring there)."""
     import rclpy
 
     from folding_common.qos import service_qos
