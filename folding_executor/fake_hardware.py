@@ -110,7 +110,8 @@ def points_ahead(command, late):
 def validate_trajectory(command, controller_joints, limits, current_positions, late=0.0):
     """Raise :class:`TrajectoryRejected` with the reason if ``command`` (not empty)
     is not a trajectory the controller may execute from ``current_positions``,
-    arriving ``late`` [s] after its start (its points before then are not run)."""
+    arriving ``late`` [s] after its start (its points before then are not run);
+    else return what the controller runs (:func:`points_ahead`)."""
     names = list(command.joint_names)
     unknown = [name for name in names if name not in controller_joints]
     if unknown:
@@ -157,6 +158,7 @@ def validate_trajectory(command, controller_joints, limits, current_positions, l
                 f'point 0: at time 0 but {np.max(travelled[0]):.4f} rad from the current position')
         travelled, steps = travelled[1:], steps[1:]
     _check_limit('average velocity', travelled / steps[:, None], velocity, names, limits.tolerance)
+    return command
 
 
 def hermite_coefficients(p0, v0, a0, p1, v1, a1, duration):
@@ -242,11 +244,9 @@ class FakeController:
             self._segments = None
             return self._report('holding', 'stopped by an empty trajectory: holding position')
         try:
-            validate_trajectory(trajectory, self.joint_names, self.limits, position, late)
+            trajectory = validate_trajectory(trajectory, self.joint_names, self.limits, position, late)
         except TrajectoryRejected as reason:
             return Status('rejected', str(reason))
-        if late > 0.0:
-            trajectory = points_ahead(trajectory, late)
         self._segments = self._plan_segments(trajectory, now, position, velocity, acceleration)
         return self._report('executing', f'executing {len(trajectory.times)} points '
                                          f'over {trajectory.times[-1]:.3f} s')

@@ -23,11 +23,12 @@ from folding_common.node_runner import run_node
 import threading
 from dataclasses import replace
 
-from builtin_interfaces.msg import Duration, Time
 from rclpy.action import CancelResponse, GoalResponse
 from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.time import Time
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
@@ -136,13 +137,11 @@ def joint_trajectory_msg(joint_names, trajectory, start=None):
     state, is left out: the controller starts from its own current state."""
     msg = JointTrajectory(joint_names=list(joint_names))
     if start is not None:
-        nanoseconds = int(round(start * 1e9))
-        msg.header.stamp = Time(sec=nanoseconds // 10**9, nanosec=nanoseconds % 10**9)
+        msg.header.stamp = Time(nanoseconds=round(start * 1e9)).to_msg()
     for t, q, qd, qdd in zip(trajectory.time[1:], trajectory.q[1:], trajectory.qd[1:], trajectory.qdd[1:]):
-        nanoseconds = int(round(t * 1e9))
         msg.points.append(JointTrajectoryPoint(
             positions=q.tolist(), velocities=qd.tolist(), accelerations=qdd.tolist(),
-            time_from_start=Duration(sec=nanoseconds // 10**9, nanosec=nanoseconds % 10**9)))
+            time_from_start=Duration(nanoseconds=round(t * 1e9)).to_msg()))
     return msg
 
 
