@@ -101,6 +101,10 @@ def test_energy_gradient_and_hessian_are_its_derivatives():
     numeric = np.array([(lagrangian(z + eps * e) - lagrangian(z - eps * e)) / (2 * eps) for e in unit])
     hessian = se.lagrangian_hessian(p, s, eta, tension, conditions.clamps).toarray()
     np.testing.assert_allclose(hessian, numeric, atol=1e-6 * np.abs(numeric).max())
+    # the tensions' forces without the sparse Jacobian (the frictional fold's KKT residual):
+    # the same product to round-off
+    np.testing.assert_allclose(se.inextensibility_forces(p, tension),
+                               se.inextensibility_jacobian(p).T @ tension, rtol=0, atol=1e-14)
 
 
 def test_collocation_tensions_are_the_discrete_energy_s_multipliers():

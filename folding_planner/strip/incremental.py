@@ -179,6 +179,8 @@ def incremental_step(strip, law, s, eta, conditions, tau, length, guess=None,
     v = (z if guess is None else guess).copy()
     T = strip.tension.copy()
     multipliers = None
+    residual = None
+    kkt = _KKTResidual(strip, law, s, eta, conditions, tau, z, G) if backtrack else None
     previous = math.inf
     for iteration in range(1, max_iterations + 1):
         p = v.reshape(-1, 2).T
@@ -199,8 +201,9 @@ def incremental_step(strip, law, s, eta, conditions, tau, length, guess=None,
         size = float(np.max(np.abs(dz))) / length
         alpha = _safe_fraction(v[1::2], dz[1::2])
         if backtrack and multipliers is not None and iteration >= CYCLE_CHECK:
-            alpha = _backtrack(v, multipliers, dz, step[n2:] - multipliers, alpha, strip, law,
-                               s, eta, conditions, tau, z, G)
+            alpha, residual = _backtrack(v, multipliers, dz, step[n2:], alpha, residual, kkt)
+        else:
+            residual = None
         multipliers = (step[n2:] if multipliers is None or alpha == 1.0
                        else multipliers + alpha * (step[n2:] - multipliers))
         v = v + alpha * dz
@@ -215,22 +218,35 @@ def incremental_step(strip, law, s, eta, conditions, tau, length, guess=None,
     return None
 
 
-def _stationarity(v, multipliers, strip, law, s, eta, conditions, tau, z, G):
-    """The norm of the KKT residual of (H3) at positions ``v`` and multipliers (segments,
-    then point constraints): ``grad + C^T lambda``, the constraints."""
-    p = v.reshape(-1, 2).T
-    m = s.size - 1
-    gradient = (se.energy_gradient(p, s, eta, conditions) + G * (v - z) / tau
-                + se.turning_angle_gradient(p, law.moment(se.turning_angles(p), strip.slip))
-                + se.inextensibility_jacobian(p).T @ multipliers[:m]
-                + conditions.A.T @ multipliers[m:])
-    return math.sqrt(float(gradient @ gradient) + float(np.sum(se.inextensibility(p, s) ** 2))
-                     + float(np.sum((conditions.A @ v - conditions.b) ** 2)))
+class _KKTResidual:
+    """The norm of the KKT residual of (H3) from ``strip`` (its slip fixed) at positions
+    ``v`` and multipliers (segments, then point constraints): ``grad + C^T lambda`` and
+    the constraints (``C^T`` of the segments as ``se.inextensibility_forces``, of the
+    point constraints transposed once per step)."""
+
+    def __init__(self, strip, law, s, eta, conditions, tau, z, G):
+        self.strip, self.law, self.s, self.eta, self.conditions = strip, law, s, eta, conditions
+        self.tau, self.z, self.G = tau, z, G
+        self.AT = conditions.A.T.tocsr()
+
+    def __call__(self, v, multipliers):
+        p = v.reshape(-1, 2).T
+        m = self.s.size - 1
+        conditions = self.conditions
+        gradient = (se.energy_gradient(p, self.s, self.eta, conditions) + self.G * (v - self.z) / self.tau
+                    + se.turning_angle_gradient(p, self.law.moment(se.turning_angles(p), self.strip.slip))
+                    + se.inextensibility_forces(p, multipliers[:m])
+                    + self.AT @ multipliers[m:])
+        return math.sqrt(float(gradient @ gradient) + float(np.sum(se.inextensibility(p, self.s) ** 2))
+                         + float(np.sum((conditions.A @ v - conditions.b) ** 2)))
 
 
-def _backtrack(v, multipliers, dz, dl, alpha, strip, law, s, eta, conditions, tau, z, G):
-    """The step length along a Newton correction ``(dz, dl)``: ``alpha`` (the height-safe
-    fraction) halved until the KKT residual falls (at most ``BACKTRACKS`` times).
+def _backtrack(v, multipliers, dz, target, alpha, now, kkt):
+    """``(alpha, residual)``: the step length along a Newton correction from ``(v,
+    multipliers)`` to ``(v + dz, target)``, ``alpha`` (the height-safe fraction) halved
+    until the ``kkt`` residual falls below ``now`` (None: evaluated here) at most
+    ``BACKTRACKS`` times; ``residual`` is the residual at the point the step reaches,
+    None when no trial passed (the next step's ``now``, reached by the same arithmetic).
 
     ``psi'`` has a kink where a node starts to slip or to stick; Newton with the
     derivative of either side can step to and fro across it for ever (a
@@ -238,14 +254,13 @@ def _backtrack(v, multipliers, dz, dl, alpha, strip, law, s, eta, conditions, ta
     10 per m). A residual that must fall breaks it; in Newton's quadratic regime
     the full step always passes.
     """
-    now = _stationarity(v, multipliers, strip, law, s, eta, conditions, tau, z, G)
+    now = kkt(v, multipliers) if now is None else now
     for _ in range(BACKTRACKS):
-        trial = _stationarity(v + alpha * dz, multipliers + alpha * dl, strip, law, s, eta,
-                              conditions, tau, z, G)
+        trial = kkt(v + alpha * dz, target if alpha == 1.0 else multipliers + alpha * (target - multipliers))
         if trial <= (1.0 - 1e-4 * alpha) * now:
-            return alpha
+            return alpha, trial
         alpha *= 0.5
-    return alpha
+    return alpha, None
 
 
 def accept_step(strip, law, v, tension):

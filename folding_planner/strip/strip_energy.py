@@ -323,6 +323,19 @@ def _inextensibility_entries(p):
     return np.stack([-t[0], -t[1], t[0], t[1]], axis=1).ravel()
 
 
+def inextensibility_forces(p, tension):
+    """``(dg/dz)^T T`` (node-major, shape (2 n,)): each segment's tension as the forces
+    ``-T_i t_i`` at ``p_i`` and ``+T_i t_i`` at ``p_{i+1}``, without building
+    ``inextensibility_jacobian`` (a sparse matrix costs more than the product: a
+    KKT residual in a frictional fold's backtracking, ``incremental._stationarity``)."""
+    d, r = _segments(p)
+    f = d / r * tension
+    out = np.zeros_like(p)
+    out[:, :-1] -= f
+    out[:, 1:] += f
+    return out.T.ravel()
+
+
 def inextensibility_jacobian(p):
     """``dg/dz`` (sparse, (n - 1) x 2 n)."""
     m = p.shape[1] - 1
