@@ -204,7 +204,9 @@ def test_an_executing_splice_moves_the_timeline_to_the_controllers_start(cell, c
     assert watch.eta_t == 5.2e5 and watch.loop.switches[-1].new_category == 'pliable'
     assert math.isfinite(watch.loop.switches[-1].latency)
     # Published after the decision and, with REPLAN_GAP, before its splice (else it is late).
-    assert watch.motion.approach_duration + 6.0 <= published < watch.loop.switches[-1].time - REPLAN_GAP
+    # The decision's time on the timeline as the watch reckons it: ``started`` is rounded
+    # (the clock at 3.3e4 s: 3.4e-12 s below approach_duration + 6.0 in a fresh-clone run).
+    assert recorder.time - started <= published < watch.loop.switches[-1].time - REPLAN_GAP
 
 
 # Issue 25: the strip's own trajectory. The categories cover (5e4, 5.2e5] (config/categories.yaml).
