@@ -14,16 +14,15 @@ import csv
 import math
 import multiprocessing
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
-import yaml
 from tqdm import tqdm
 
 from folding_common.errors import FoldingCellError
+from folding_planner.fabric_kinds import fabric_friction
 from folding_planner.simulation import simulate_fold
 from folding_planner.strip.folded_state import eta_with_friction, folded_height
-from folding_planner.strip.hysteresis import dimensionless_friction, friction_curvature, kes_eta
+from folding_planner.strip.hysteresis import dimensionless_friction
 from folding_planner.trajectories import DEFAULT_SAMPLES, plan_trajectory, stable_bvp_trajectory
 
 # Paper, Table 1: material, h_m [mm], eta_m, eta_t [1/m^3], measured d [mm]; l = 1 m.
@@ -177,29 +176,12 @@ def table_1_side_by_side(length=1.0, method='bvp-paper'):
     return rows
 
 
-# Table 1's fabric kinds in KES-FB2 terms, each value with its source.
-FABRICS_FILE = Path(__file__).with_name('fabrics_kes.yaml')
 # The friction curvatures [1/m] at which every fabric is folded for the single-value
 # fit, with 0 (the elastic d): they span the published kinds' 18-73 per m (and the
 # low-friction regime where the loop rolls, README). Each has its own eta per fabric
 # (``eta_with_friction``), so each costs a free-fold inversion per fabric; the fit
 # chooses among them: d is not interpolated between them (README: d(kappa_f)).
 FIT_GRID = (10.0, 25.0, 50.0)
-def fabric_friction(name, fabrics=None):
-    """A Table 1 fabric's friction from ``fabrics_kes.yaml``: the kind whose values are
-    used, ``kappa_f = 2HB / (2B)`` [1/m] of its main source and the band of its samples
-    (None where it has one), eta from KES (``W g / B``), evidence, source and note."""
-    data = yaml.safe_load(FABRICS_FILE.read_text()) if fabrics is None else fabrics
-    entry = data['fabrics'][name]
-    kind = data['kinds'][entry['kind']]
-    curvatures = [friction_curvature(B, two_HB) for B, two_HB in kind['samples']]
-    return {'kind': entry['kind'], 'evidence': entry['evidence'],
-            'kind_evidence': kind['evidence'], 'source': kind['source'],
-            'note': entry.get('note'), 'kappa_f': friction_curvature(kind['B'], kind['two_HB']),
-            'band': (min(curvatures), max(curvatures)) if len(curvatures) > 1 else None,
-            'eta_kes': kes_eta(kind['B'], kind['W'])}
-
-
 _TRAJECTORIES = {}
 
 

@@ -9,15 +9,23 @@ model's range) is folded with a trajectory of its own: ``category`` is empty,
 estimate's range, the rule the categories follow (a trajectory for a larger
 eta than the material's gives the smaller displacement, Sect. 4.1), so the
 planner plans it on demand and keeps it in its library.
+
+With a fabric kind a free fold estimate also carries eta with the kind's published
+internal friction and its range (``friction_estimate``, ``with_friction``). The
+category and ``eta_t`` still follow the elastic ``eta_m``: the trajectories and
+categories are designed on the elastic model, and which trajectory folds a
+frictional fabric best is not measured yet (issue 23).
 """
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 
+from folding_common.errors import InvalidInputError
 from material_estimator.cantilever_reading import (
     DEFAULT_ANGLE_UNCERTAINTY, DEFAULT_OVERHANG_UNCERTAINTY, estimate_from_cantilever)
 from folding_workcell.categories import load_default_categories
 from material_estimator.free_fold import DEFAULT_UNCERTAINTY, estimate_from_height
+from material_estimator.friction_estimate import estimate_with_friction
 
 
 @dataclass(frozen=True)
@@ -37,6 +45,14 @@ class MaterialEstimate:
     angle_uncertainty: float = math.nan
     overhang_uncertainty: float = math.nan
     note: str = ''
+    friction_kind: str = ''
+    friction_curvature: float = math.nan
+    friction_curvature_min: float = math.nan
+    friction_curvature_max: float = math.nan
+    eta_m_friction: float = math.nan
+    eta_m_friction_min: float = math.nan
+    eta_m_friction_max: float = math.nan
+    friction_source: str = ''
 
     def as_dict(self):
         return asdict(self)
@@ -63,6 +79,19 @@ def estimate_material(h_m, length=1.0, uncertainty=DEFAULT_UNCERTAINTY, categori
         eta_m_min=found.eta_m_min, eta_m_max=found.eta_m_max,
         bending_length=found.eta_m ** (-1.0 / 3.0), category=category, eta_t=eta_t,
         uncertainty=uncertainty, note=note)
+
+
+def with_friction(estimate, kind, progress=None):
+    """The free fold ``estimate`` with eta under the published friction of the fabric
+    ``kind`` (``friction_estimate.estimate_with_friction``) in its friction fields."""
+    if estimate.method != 'free_fold':
+        raise InvalidInputError('eta with friction is estimated from a free fold reading (h_m), '
+                                f'not from a {estimate.method} test')
+    found = estimate_with_friction(estimate, kind, progress)
+    return replace(estimate, friction_kind=found.kind, friction_curvature=found.kappa_f,
+                   friction_curvature_min=found.kappa_f_min, friction_curvature_max=found.kappa_f_max,
+                   eta_m_friction=found.eta, eta_m_friction_min=found.eta_min,
+                   eta_m_friction_max=found.eta_max, friction_source=found.source)
 
 
 def estimate_material_cantilever(overhang, angle, angle_uncertainty=DEFAULT_ANGLE_UNCERTAINTY,

@@ -41,6 +41,7 @@ from folding_common.point_cloud import read_xyz
 from folding_common.qos import LATCHED, service_qos
 from folding_common.responses import (
     RESPONSE_PARAMETERS, create_delivering_service, delivery_settings)
+from folding_planner.fabric_kinds import kind_names
 from folding_workcell.cell import load_checked_cell
 from folding_workcell.placement import StripPlacement
 from folding_interfaces.msg import InFoldEstimate, MaterialEstimate
@@ -48,7 +49,7 @@ from folding_interfaces.msg import StripPlacement as StripPlacementMsg
 from folding_interfaces.srv import EstimateMaterial
 from material_estimator.cantilever_reading import DEFAULT_ANGLE_UNCERTAINTY, DEFAULT_OVERHANG_UNCERTAINTY
 from folding_workcell.categories import load_categories, load_default_categories
-from material_estimator.estimate import estimate_material, estimate_material_cantilever
+from material_estimator.estimate import estimate_material, estimate_material_cantilever, with_friction
 from material_estimator.free_fold import height_curve
 from material_estimator.in_fold_fit import FrameRejected
 from material_estimator.in_fold_session import InFoldSession, table_etas
@@ -128,6 +129,11 @@ def request_error(request):
         return f'h_m must be a positive height in metres (got {request.h_m})'
     if method == 'cantilever' and (request.overhang <= 0 or request.angle <= 0):
         return 'a cantilever estimate needs overhang > 0 [m] and angle > 0 [rad]'
+    if method == 'cantilever' and request.fabric_kind:
+        return 'fabric_kind (eta with friction) is for a free fold reading, not a cantilever test'
+    if request.fabric_kind and request.fabric_kind not in kind_names():
+        return (f'no published KES values for the fabric kind "{request.fabric_kind}" '
+                f'(kinds: {", ".join(kind_names())})')
     return None
 
 
@@ -263,6 +269,8 @@ class EstimatorNode(Node):
                         request.h_m, request.length or self.params['default_length'],
                         request.uncertainty or self.params['default_uncertainty'],
                         self.categories)
+                if request.fabric_kind:
+                    found = with_friction(found, request.fabric_kind)
             else:
                 found = estimate_material_cantilever(
                     request.overhang, request.angle,
@@ -278,12 +286,20 @@ class EstimatorNode(Node):
             bending_length=found.bending_length, category=found.category, eta_t=found.eta_t,
             uncertainty=found.uncertainty, angle=found.angle,
             angle_uncertainty=found.angle_uncertainty,
-            overhang_uncertainty=found.overhang_uncertainty, note=found.note)
+            overhang_uncertainty=found.overhang_uncertainty, note=found.note,
+            friction_kind=found.friction_kind, friction_curvature=found.friction_curvature,
+            friction_curvature_min=found.friction_curvature_min,
+            friction_curvature_max=found.friction_curvature_max,
+            eta_m_friction=found.eta_m_friction, eta_m_friction_min=found.eta_m_friction_min,
+            eta_m_friction_max=found.eta_m_friction_max, friction_source=found.friction_source)
         response.success = True
         response.message = (f'eta_m = {found.eta_m:.3g} 1/m^3 in [{found.eta_m_min:.3g}, '
                             f'{found.eta_m_max:.3g}], '
                             + (f'category {found.category} (eta_t = {found.eta_t:.3g})'
-                               if found.category else f'no category: {found.note}'))
+                               if found.category else f'no category: {found.note}')
+                            + (f'; with {found.friction_kind}\'s friction {found.friction_curvature:.3g} 1/m: '
+                               f'eta = {found.eta_m_friction:.3g} in [{found.eta_m_friction_min:.3g}, '
+                               f'{found.eta_m_friction_max:.3g}]' if found.friction_kind else ''))
         self.result_pub.publish(response.estimate)
         return response
 

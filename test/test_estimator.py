@@ -6,7 +6,8 @@ import pytest
 
 from folding_common.errors import InvalidInputError
 from material_estimator.cantilever_reading import estimate_from_cantilever
-from material_estimator.estimate import estimate_material, estimate_material_cantilever
+from folding_planner.fabric_kinds import kind_friction
+from material_estimator.estimate import estimate_material, estimate_material_cantilever, with_friction
 
 # Paper Table 1: (material, h_m [mm], eta_m [1/m^3], eta_t [1/m^3]); strips of 1 m.
 TABLE_1 = [
@@ -205,3 +206,29 @@ def test_peirce_approximation_is_labelled_and_off_at_large_angles():
     found = estimate_from_cantilever(overhang, chord_angle(eta, overhang))
     # Issue 5: Peirce's closed form is off by over 10 % in eta at large angles.
     assert abs(found.eta_peirce / found.eta_m - 1.0) > 0.10
+
+
+def test_with_its_kinds_published_friction_a_reading_is_a_more_pliable_strip_in_a_range_of_the_band():
+    """One h_m and the fabric kind's friction (friction_estimate docstring): friction holds
+    the fold open, so the height is a more pliable strip's than the elastic estimate's; the
+    range's ends are the reading's corners with the band's ends, which bracket the kind's
+    own value. Table 1's denim, h_m = 22 mm; Kumari & Khurana 2016, Table 5 (its six
+    samples' 2HB / (2B) from 23 to 54 per m, sample A 40.4)."""
+    elastic = estimate_material(0.022)
+    found = with_friction(elastic, 'denim')
+    published = kind_friction('denim')
+    assert (found.friction_kind, found.friction_curvature) == ('denim', published['kappa_f'])
+    assert (found.friction_curvature_min, found.friction_curvature_max) == published['band']
+    assert found.friction_curvature_min < found.friction_curvature < found.friction_curvature_max
+    assert found.eta_m_friction > elastic.eta_m
+    assert found.eta_m_friction_min < found.eta_m_friction < found.eta_m_friction_max
+    assert 'Kumari' in found.friction_source and 'primary' in found.friction_source
+    # the elastic answer is kept: the category follows it
+    assert (found.eta_m, found.category, found.eta_t) == (elastic.eta_m, elastic.category, elastic.eta_t)
+
+
+def test_friction_for_an_unknown_kind_or_a_cantilever_reading_is_a_clear_error():
+    with pytest.raises(InvalidInputError, match='kinds: denim'):
+        with_friction(estimate_material(0.022), 'silk')
+    with pytest.raises(InvalidInputError, match='free fold reading'):
+        with_friction(estimate_material_cantilever(0.04, math.radians(41.5)), 'denim')

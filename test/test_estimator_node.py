@@ -105,6 +105,33 @@ def test_bad_requests_get_success_false_with_a_reason(estimator, h_m, uncertaint
     assert response.message
 
 
+def test_a_free_fold_with_a_fabric_kind_carries_eta_with_its_friction_at_the_end(estimator):
+    from folding_interfaces.srv import EstimateMaterial
+
+    from folding_planner.fabric_kinds import kind_friction
+
+    node, client = estimator
+    # A stiff strip (35 mm on 1 m, eta ~ 2e4: a coarse fold mesh, the cheapest inversion) of
+    # wool suiting, one published sample (Matsudaira et al. 2015, Table 1, B): no band.
+    response = call(node, client, EstimateMaterial.Request(h_m=0.035, fabric_kind='wool_suiting'))
+    assert response.success, response.message
+    estimate = response.estimate
+    published = kind_friction('wool_suiting')
+    assert estimate.friction_kind == 'wool_suiting' and estimate.friction_curvature == published['kappa_f']
+    assert estimate.friction_curvature_min == estimate.friction_curvature_max == published['kappa_f']
+    # friction holds the fold open: the reading is a more pliable strip (friction_estimate)
+    assert estimate.eta_m < estimate.eta_m_friction
+    assert estimate.eta_m_friction_min < estimate.eta_m_friction < estimate.eta_m_friction_max
+    assert 'Matsudaira' in estimate.friction_source and "wool_suiting's friction" in response.message
+    unknown = call(node, client, EstimateMaterial.Request(h_m=0.035, fabric_kind='silk'))
+    assert not unknown.success and 'kinds: denim' in unknown.message
+    cantilever = call(node, client, EstimateMaterial.Request(
+        method='cantilever', overhang=0.04, angle=math.radians(41.5), fabric_kind='denim'))
+    assert not cantilever.success and 'free fold reading' in cantilever.message
+    elastic = call(node, client, EstimateMaterial.Request(h_m=0.035))
+    assert elastic.estimate.friction_kind == '' and math.isnan(elastic.estimate.eta_m_friction)
+
+
 def test_still_serving_after_bad_input(estimator):
     from folding_interfaces.srv import EstimateMaterial
 

@@ -16,3 +16,13 @@ float64 angle                # cantilever: the chord angle read [rad] (the overh
 float64 angle_uncertainty    # cantilever: the angle's uncertainty [rad]; the range spans the box of readings
 float64 overhang_uncertainty # cantilever: the overhang's uncertainty [m]
 string note                  # empty when a category covers eta_m; else why none does
+# With a fabric kind (free fold only; else empty and NaN): eta with the kind's published internal
+# friction (the bending law with hysteresis). The category and eta_t above follow the elastic eta_m.
+string friction_kind           # the fabric kind whose KES values were used
+float64 friction_curvature     # its kappa_f = 2HB / (2B) [1/m]
+float64 friction_curvature_min # the band of the kind's published samples [1/m] (one sample: kappa_f)
+float64 friction_curvature_max
+float64 eta_m_friction         # eta whose free fold with friction kappa_f has the height h_m [1/m^3]
+float64 eta_m_friction_min     # at h_m + uncertainty and the band's low end [1/m^3]
+float64 eta_m_friction_max     # at h_m - uncertainty and the band's high end [1/m^3]
+string friction_source         # the published source of the kind's values, with its evidence
