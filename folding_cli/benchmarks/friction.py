@@ -1,8 +1,10 @@
 """Benchmarks of the bending law with friction (issue 23): one fold with friction, the
-free fold with friction (one h_m(eta, kappa_f)), and Table 1 with friction.
+free fold with friction (one h_m(eta, kappa_f)), an estimate with a fabric kind's
+friction, and Table 1 with friction.
 
 Baselines in the same run: the same fold of the ideal elastic strip, the elastic
-folded state from the flat strip, and Table 1 elastic (``table1 --elastic``).
+folded state from the flat strip, the elastic estimate, and Table 1 elastic
+(``table1 --elastic``).
 """
 
 from folding_cli.bench import BenchCase
@@ -39,6 +41,18 @@ def _elastic_fold():
     return {'h_m_mm': folded_height(ETA_M) * 1e3}
 
 
+def _estimate(kind):
+    from material_estimator.estimate import estimate_material, with_friction
+
+    # Table 1's denim reading, h_m = 22 mm (its kind's band: three inversions)
+    found = estimate_material(0.022)
+    if kind is None:
+        return {'eta_m': found.eta_m}
+    found = with_friction(found, kind)
+    return {'eta_m_friction': found.eta_m_friction, 'range': [found.eta_m_friction_min,
+                                                              found.eta_m_friction_max]}
+
+
 def _table_1(friction):
     from folding_planner.displacement_map import table_1_side_by_side, table_1_with_friction
 
@@ -58,6 +72,8 @@ def cases():
                   baseline=lambda: _fold(cache, 0.0), repeats=3, target_s=2.0),
         BenchCase(name=f'free fold with friction eta={ETA_M:g} kappa_f={KAPPA_F:g}',
                   run=_free_fold, baseline=_elastic_fold, repeats=3),
+        BenchCase(name='estimate with friction h_m=22mm denim', run=lambda: _estimate('denim'),
+                  baseline=lambda: _estimate(None), repeats=3),
         BenchCase(name='table1 with friction', run=lambda: _table_1(True),
                   baseline=lambda: _table_1(False), repeats=1, target_s=60.0),
     ]
