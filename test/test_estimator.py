@@ -212,9 +212,10 @@ def test_with_its_kinds_published_friction_a_reading_is_a_more_pliable_strip_in_
     """One h_m and the fabric kind's friction (friction_estimate docstring): friction holds
     the fold open, so the height is a more pliable strip's than the elastic estimate's; the
     range's ends are the reading's corners with the band's ends, which bracket the kind's
-    own value. Table 1's denim, h_m = 22 mm; Kumari & Khurana 2016, Table 5 (its six
-    samples' 2HB / (2B) from 23 to 54 per m, sample A 40.4)."""
-    elastic = estimate_material(0.022)
+    own value. A stiff denim strip, h_m = 30 mm (a coarser fold mesh than Table 1's 22 mm:
+    half the time); Kumari & Khurana 2016, Table 5 (its six samples' 2HB / (2B) from 23
+    to 54 per m, sample A 40.4)."""
+    elastic = estimate_material(0.030)
     found = with_friction(elastic, 'denim')
     published = kind_friction('denim')
     assert (found.friction_kind, found.friction_curvature) == ('denim', published['kappa_f'])

@@ -9,8 +9,9 @@ import pytest
 from folding_planner import simulation
 from folding_planner.simulation import simulate_fold
 from folding_planner.strip import incremental, model
+from folding_common.errors import SolverError
 from folding_planner.strip.folded_state import (HM_TOLERANCE, eta_with_friction, folded_height,
-                                                frictional_folded_height)
+                                                frictional_folded_height, invert_height)
 from folding_planner.strip import strip_energy as se
 from folding_planner.strip.hysteresis import BendingFriction, friction_curvature, kes_eta
 from folding_planner.strip.state_solver import at_end, at_start, uniform_mesh
@@ -225,6 +226,26 @@ def test_friction_holds_the_fold_open_and_the_eta_of_a_height_grows_with_it():
     eta_f, h = eta_with_friction(elastic, kappa_f, eta)
     assert h == pytest.approx(elastic, rel=HM_TOLERANCE)
     assert eta_f > 1.2 * eta
+
+
+def test_a_reading_in_a_jump_of_the_height_is_the_material_at_the_jump():
+    """The frictional free fold's height jumps: at 53.7 per m it falls 0.88 mm between
+    eta = 3.36e4 and 3.38e4 (34.72 to 33.84 mm, measured; eta_with_friction), so no
+    eta folds to 34.5 mm and the secant alone gave up after 8 folds. Here the same jump
+    on h ~ eta^(-1/3): a reading in the gap is the jump's eta with the height on its
+    nearer side, one beside it the secant's, and a height no eta reaches an error."""
+    jump, step = 3.37e4, 0.88e-3
+
+    def height(eta):
+        return 0.0347 * (eta / jump) ** (-1.0 / 3.0) - (step if eta > jump else 0.0)
+
+    eta, h = invert_height(height, 0.0345, 2.4e4)
+    assert eta == pytest.approx(jump, rel=2 * HM_TOLERANCE)
+    assert h == pytest.approx(height(jump), rel=2 * HM_TOLERANCE)
+    eta, h = invert_height(height, 0.0300, 2.4e4)
+    assert h == pytest.approx(height(eta), rel=1e-12) and h == pytest.approx(0.0300, rel=HM_TOLERANCE)
+    with pytest.raises(SolverError, match='not bracketed'):
+        invert_height(lambda eta: 0.02, 0.03, 2.4e4)
 
 
 def test_d_with_friction_converges_with_the_mesh(paper_trajectory, monkeypatch):

@@ -214,6 +214,11 @@ FRICTION_LAY_STEP = 0.005
 # Table 1's 12-25 mm (their printed precision is 1 mm) and 0.3 % of eta.
 HM_TOLERANCE = 1e-3
 HM_ITERATIONS = 8
+# Where the secant does not converge (a jump of the height), its iterates are
+# bracketed, widened by this factor in eta at most BRACKET_STEPS times (h ~ eta^(-1/3):
+# 1.5 in eta is 13 % in h, more than any reading's uncertainty of 0.5 mm in 12-45 mm).
+BRACKET_FACTOR = 1.5
+BRACKET_STEPS = 4
 
 
 def frictional_fold(eta, kappa_f, length=1.0):
@@ -265,28 +270,73 @@ def frictional_folded_height(eta, kappa_f, length=1.0):
 
 def eta_with_friction(h_m, kappa_f, eta_guess, length=1.0):
     """The eta [1/m^3] whose free fold with friction ``kappa_f`` has the height ``h_m`` [m],
-    and that fold's height: secant iteration in ``(log eta, log h_m)`` from
-    ``eta_guess``, the first step with the slope -1/3 of ``h_m ~ c = eta^(-1/3)``
-    (the fold's loop scales with the bending length), to ``HM_TOLERANCE``.
+    and that fold's height (``invert_height`` of ``frictional_folded_height``).
 
     Friction holds a fold's loop open (it resists the bend while the strip is laid
     down), so h_m(eta, kappa_f) > h_m(eta, 0) and the eta of a measured h_m grows
-    with the friction. Returns ``(eta, h)``; raises ``SolverError`` if it does not
-    converge in ``HM_ITERATIONS``.
+    with the friction. The height can jump: at 53.7 per m (denim's published
+    maximum) it falls 0.88 mm between eta = 3.36e4 and 3.38e4 (34.72 to 33.84 mm,
+    measured), against 0.06 mm per 1e2 on either side; a reading in the gap is the
+    material at the jump.
+    """
+    return invert_height(lambda eta: frictional_folded_height(eta, kappa_f, length), h_m, eta_guess,
+                         f'eta with friction kappa_f = {kappa_f:g}')
+
+
+def invert_height(height_of, h_m, eta_guess, what='eta'):
+    """``(eta, h)``: the eta whose ``height_of(eta)`` is ``h_m`` to ``HM_TOLERANCE``, by a
+    secant in ``(log eta, log h)`` from ``eta_guess`` (the first step with the slope
+    -1/3 of ``h ~ c = eta^(-1/3)``: the fold's loop scales with the bending length),
+    then, where ``HM_ITERATIONS`` steps do not get there, bisection in log eta on a
+    bracket of the iterates (widened by ``BRACKET_FACTOR`` until it holds ``h_m``).
+
+    The height falls with eta, so a reading that no eta folds to lies in a jump of
+    the height: the bisection closes on the jump (to ``HM_TOLERANCE`` in log eta),
+    and the answer is the jump's eta with the height on its nearer side, the only
+    material a reading in the gap can be. Raises ``SolverError`` where no bracket is
+    found in ``BRACKET_STEPS`` widenings.
     """
     target = math.log(h_m)
-    x0, y0 = math.log(eta_guess), math.log(frictional_folded_height(eta_guess, kappa_f, length))
+    tried = []
+
+    def log_height(x):
+        tried.append((x, math.log(height_of(math.exp(x)))))
+        return tried[-1][1]
+
+    x0 = math.log(eta_guess)
+    y0 = log_height(x0)
     slope = -1.0 / 3.0
     for _ in range(HM_ITERATIONS):
         if abs(y0 - target) <= HM_TOLERANCE:
             return math.exp(x0), math.exp(y0)
         x1 = x0 + (target - y0) / slope
-        y1 = math.log(frictional_folded_height(math.exp(x1), kappa_f, length))
+        y1 = log_height(x1)
         if y1 != y0:
             slope = (y1 - y0) / (x1 - x0)
         x0, y0 = x1, y1
     if abs(y0 - target) <= HM_TOLERANCE:
         return math.exp(x0), math.exp(y0)
-    raise SolverError(f'eta with friction kappa_f = {kappa_f:g}: h_m = {h_m * 1e3:.2f} mm not '
-                      f'matched in {HM_ITERATIONS} free folds (last eta = {math.exp(x0):.4g}, '
-                      f'h_m = {math.exp(y0) * 1e3:.2f} mm)', state='folded')
+    # below: the most pliable iterate whose fold is higher than the reading, above: the
+    # stiffest one lower (the height falls with eta)
+    for _ in range(BRACKET_STEPS + 1):
+        below = max((point for point in tried if point[1] > target), default=None)
+        above = min((point for point in tried if point[1] < target), default=None)
+        if below is not None and above is not None:
+            break
+        log_height(min(tried)[0] - math.log(BRACKET_FACTOR) if below is None
+                   else max(tried)[0] + math.log(BRACKET_FACTOR))
+    else:
+        raise SolverError(f'{what}: h_m = {h_m * 1e3:.2f} mm not matched in {len(tried)} free folds '
+                          f'and not bracketed (last eta = {math.exp(tried[-1][0]):.4g}, '
+                          f'h_m = {math.exp(tried[-1][1]) * 1e3:.2f} mm)', state='folded')
+    while above[0] - below[0] > HM_TOLERANCE:
+        x = 0.5 * (below[0] + above[0])
+        y = log_height(x)
+        if abs(y - target) <= HM_TOLERANCE:
+            return math.exp(x), math.exp(y)
+        if y > target:
+            below = (x, y)
+        else:
+            above = (x, y)
+    nearer = min((below, above), key=lambda point: abs(point[1] - target))
+    return math.exp(0.5 * (below[0] + above[0])), math.exp(nearer[1])
