@@ -159,8 +159,14 @@ def host_and_source():
         return recorders[-1]
 
     yield host, source, make_recorder
+    # The order of test_consecutive_bags_from_one_host_node's teardown (rclpy 7.1.5's
+    # shutdown does not wait for running callbacks, ros2/rclpy#1309): without the pause
+    # a callback still running triggered the destroyed guard (InvalidHandle in the spin
+    # thread, an idle make test).
     for executor, node in zip(executors, (host, source)):
         executor.remove_node(node)
+    threading.Event().wait(0.2)
+    for executor in executors:
         executor.shutdown()
     for spinner in spinners:
         spinner.join(timeout=10)
