@@ -2,25 +2,40 @@
 
 ``strip_twin`` folds the twin after a motion (the fold's outcome). This is the
 same strip live: a thread of its own that, ``rate`` times a second, takes the
-newest grasp pose the controller executed (``offer``, from the joint-state
-tick: a pose and the stamp of its joint state; there only the edge test of
-item 1, a few comparisons, no solve) and
+grasp poses the controller executed since it last ran (``offer``, from the
+joint-state tick: a pose and the stamp of its joint state; there only a list
+append, no solve) and
 
 1. before the gripper holds the strip (the approach), the strip lies flat;
-   it is held from the moment the pose is at the flat strip's edge (the
+   it is held from the first of those poses at the flat strip's edge (the
    twin's criterion, ``strip_twin.executed_fold_path``), judged on every
-   offered pose, not only on the ones this thread takes: the gripper is at
-   the edge for about 0.3 s of a bvp fold, six camera periods, and a thread
-   held up that long on a loaded machine took the gripper past it, the
-   strip then lay flat under a lifted gripper for the whole fold (an
-   in-fold estimate at the grid's edge, residual 2.8 mm, in a CI-style
-   run). A placement that comes after the motion began (``place``) brings
-   the motion's path so far, for the same reason;
-2. while held, steps it to that pose (``folding_planner.clamped_strip``,
-   eq. 9 from the last state), so the 100 Hz joint states never wait for it;
-3. shows the state to the camera (``strip_camera.observe_profile``), maps the
-   points into the world frame and hands them to ``publish`` with the pose's
-   stamp: the frame shows the strip at the instant of that joint state.
+   offered pose, not only on the newest: the gripper is at the edge for
+   about 0.3 s of a bvp fold, six camera periods, and a thread held up that
+   long on a loaded machine took the gripper past it, the strip then lay
+   flat under a lifted gripper for the whole fold (an in-fold estimate at the
+   grid's edge, residual 2.8 mm, in a CI-style run). A placement that comes
+   after the motion began (``place``) brings the motion's path so far, for
+   the same reason;
+2. while held, steps it along those poses (``folding_planner.clamped_strip``,
+   eq. 9 from the last state), no step longer than ``STEP`` where the
+   executed path allows (``path_steps``), so the 100 Hz joint states never
+   wait for it and a thread held up on a loaded machine still follows the
+   gripper's path, not the chord to its newest pose (below);
+3. shows the newest state to the camera (``strip_camera.observe_profile``),
+   maps the points into the world frame and hands them to ``publish`` with
+   the newest pose's stamp: the frame shows the strip at the instant of that
+   joint state.
+
+The strip's equilibrium depends on the path, not only on the pose: where it
+snaps, and whether a state past the snap is found, follow the path the gripper
+took. Stepped straight to the newest pose after a hold-up, the twin took the
+chord of a curved path: on the firm category's bvp fold (eta_t 1e5) with a
+3e5 strip, steps of 1 or 2 of the trajectory's 400 samples give one snap, as
+the fold's simulation, but steps of 4 samples two snaps and the strip lost in
+the backward phase, of 16 nine snaps, and of 32 (1.6 s, a CI-style hold-up)
+the strip lost at x = 0.11 m in the forward phase: no camera frames for the
+rest of the fold, and a closed-loop fold left open loop ("no in-fold
+estimate for 2 s", a fresh-clone make test beside a busy core).
 
 A strip the stepper loses (no state past a snap) is reported once through
 ``warn`` and no longer shown until the next placement; while it snaps no
@@ -39,6 +54,27 @@ from folding_workcell.strip_camera import observe_profile
 from folding_workcell.strip_twin import strip_points_in_world
 from folding_planner.clamped_strip import ClampedStrip
 from folding_planner.strip.model import Y_REST
+
+# Longest step of the twin along the executed path (fraction of l, in the
+# clamped strip's pose distance, the angle weighted as the trajectories'
+# resampling does): the spacing of the samples a fold is simulated at (a 1 m
+# fold's path is 1.72 m in that measure, DEFAULT_SAMPLES = 400 apart: 4.3 mm).
+# Idle, the twin's 20 Hz steps are about half of it (2.4 mm on a bvp fold).
+STEP = 0.004
+
+
+def path_steps(last, poses, step, distance):
+    """The poses of ``poses`` (the gripper's path since ``last``, None before the
+    first) the strip is stepped to: each at most ``step`` from the one before where
+    two poses of the path are not further apart, the newest last.
+    ``distance(a, b)`` measures a pose change."""
+    chosen = []
+    for pose, following in zip(poses, poses[1:]):
+        if last is None or distance(last, following) > step:
+            chosen.append(pose)
+            last = pose
+    chosen.append(poses[-1])
+    return chosen
 
 
 class LiveTwin:
@@ -60,9 +96,9 @@ class LiveTwin:
         self.enabled = True
         self._lock = threading.Lock()
         self._offered = None
+        self._path = []
         self._placement = None
         self._placed = False
-        self._edge_seen = False
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name='live_twin', daemon=True)
         self.frames = 0
@@ -77,18 +113,16 @@ class LiveTwin:
     def place(self, placement, path=()):
         """A strip laid at ``placement`` (a new fold): flat, not held, unless ``path``,
         the grasp poses of the motion so far, reached its edge."""
-        edge_seen = any(self.holds_edge(pose) for pose in path)
         with self._lock:
             self._placement = placement
             self._placed = True
-            self._edge_seen = edge_seen
+            self._path = [np.asarray(pose, dtype=float) for pose in path]
 
     def offer(self, stamp, pose):
         """The newest executed grasp pose ``(x, y, theta)`` (fold plane) and its stamp."""
-        at_edge = self.holds_edge(pose)
         with self._lock:
             self._offered = (stamp, pose)
-            self._edge_seen = self._edge_seen or at_edge
+            self._path.append(np.asarray(pose, dtype=float))
 
     def holds_edge(self, pose):
         """Whether the gripper is at the flat strip's edge (it takes hold there)."""
@@ -97,34 +131,41 @@ class LiveTwin:
                 and abs(math.remainder(theta - math.pi, 2 * math.pi)) <= self.angle_tolerance)
 
     def _run(self):
-        placement, holding, lost, last = None, False, False, None
+        placement, holding, lost = None, False, False
         deadline = time.monotonic()
         while not self._stop.wait(max(0.0, deadline - time.monotonic())):
             deadline = max(deadline + self.period, time.monotonic())
             with self._lock:
-                offered, placed, edge_seen = self._offered, self._placed, self._edge_seen
+                offered, placed, path, self._path = self._offered, self._placed, self._path, []
                 if placed:
                     placement, self._placed = self._placement, False
             if placed:
                 self.strip.reset()
                 holding, lost = False, False
-            if placement is None or offered is None or offered is last:
+            if placement is None or offered is None or not path:
                 continue
-            last = offered
-            stamp, pose = offered
-            if not holding and edge_seen:
-                holding = True
+            if not holding:
+                held = [k for k, pose in enumerate(path) if self.holds_edge(pose)]
+                holding = bool(held)
+                path = path[held[0]:] if held else []
             if holding and not lost:
-                try:
-                    self.strip.step_to(pose)
-                except FoldingCellError as reason:
-                    lost = True
-                    self.warn(f'strip twin lost at x = {pose[0]:.3f}, y = {pose[1]:.3f} m: {reason}; '
-                              'no camera frames until the next strip')
+                lost = not self.follow(path)
             if lost or self.strip.snapping or not self.enabled:
                 continue
+            stamp, pose = offered
             state = self.strip.state
             points = observe_profile(state.s, state.x, state.y, pose[:2], self.camera, self.rng)
             self.publish(strip_points_in_world(self.world_from_table, placement, points[:, 0], points[:, 1]),
                          stamp)
             self.frames += 1
+
+    def follow(self, path):
+        """Step the held strip along ``path`` (``path_steps``); False when it is lost."""
+        for pose in path_steps(self.strip.pose, path, STEP * self.strip.length, self.strip.distance):
+            try:
+                self.strip.step_to(pose)
+            except FoldingCellError as reason:
+                self.warn(f'strip twin lost at x = {pose[0]:.3f}, y = {pose[1]:.3f} m: {reason}; '
+                          'no camera frames until the next strip')
+                return False
+        return True

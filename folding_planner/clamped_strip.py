@@ -101,11 +101,11 @@ class ClampedStrip:
             self._clamp(pose)
         elif self.snapping:
             self._land(pose)
-        elif self._distance(self.pose, pose) > 0.0:
+        elif self.distance(self.pose, pose) > 0.0:
             self._follow(pose)
         return self.state
 
-    def _distance(self, a, b):
+    def distance(self, a, b):
         """Length of a pose change, the angle weighted as ``trajectories.resample_poses`` does."""
         return math.hypot(math.hypot(b[0] - a[0], b[1] - a[1]), ANGLE_WEIGHT * self.length * (b[2] - a[2]))
 
@@ -138,10 +138,10 @@ class ClampedStrip:
         if self._before is not None:
             back_pose, back_state = self._before
             back = start - back_pose
-            length = self._distance(np.zeros(3), move)
+            length = self.distance(np.zeros(3), move)
             cosine = float(back @ move) / max(np.linalg.norm(back) * np.linalg.norm(move), 1e-300)
             if cosine > SECANT_ALIGNMENT:
-                before = ContinuationStep(-self._distance(back_pose, start) / length, back_state)
+                before = ContinuationStep(-self.distance(back_pose, start) / length, back_state)
         last = self.state
         try:
             new = follow(lambda t: grasp_conditions(self.length, *(start + t * move)), last, 0.0, 1.0,
@@ -171,7 +171,7 @@ class ClampedStrip:
         try:
             self.state = _past_snap(before, pose, self.eta, self.length)
         except SolverError:
-            travel = self._distance(snap_pose, pose)
+            travel = self.distance(snap_pose, pose)
             if travel > SNAP_TRAVEL * self.length:
                 raise SolverError(f'clamped strip eta = {self.eta:g}: no state {travel:.3f} m past the snap '
                                   f'at x = {snap_pose[0]:.4f}, y = {snap_pose[1]:.4f} m', state='clamped strip') from None

@@ -7,7 +7,9 @@ import threading
 import numpy as np
 import pytest
 
-from folding_executor.live_twin import LiveTwin
+from folding_common.errors import SolverError
+from folding_executor.live_twin import LiveTwin, path_steps
+from folding_planner.clamped_strip import ClampedStrip
 from folding_workcell.placement import StripPlacement
 from folding_workcell.strip_camera import CameraModel
 from folding_planner.strip.model import Y_REST
@@ -20,9 +22,14 @@ EDGE = np.array([0.0, Y_REST, math.pi])
 
 
 @pytest.fixture(scope='module')
-def lifted():
+def firm():
+    """The firm category's bvp fold (eta_t = 1e5, l = 1 m)."""
+    return plan_trajectory(1.0e5, 1.0, 'bvp')
+
+
+@pytest.fixture(scope='module')
+def lifted(firm):
     """A pose 40 samples into the firm category's bvp fold: the strip is lifted (y > 5 cm)."""
-    firm = plan_trajectory(1.0e5, 1.0, 'bvp')
     pose = np.array([firm.x[40], firm.y[40], firm.theta[40]])
     assert pose[1] > 0.05
     return pose
@@ -77,3 +84,35 @@ def test_a_gripper_that_never_reached_the_edge_leaves_the_strip_flat(lifted):
     twin.offer('lifted', lifted)
     state = twin_frame(twin)
     assert not twin.strip.clamped and np.max(state.y) <= Y_REST + 1e-9
+
+
+def test_a_twin_held_up_follows_the_gripper_path_not_the_chord_to_its_newest_pose(firm):
+    # The strip's equilibrium depends on the path (live_twin's docstring): a 3e5 strip
+    # stepped straight from pose to pose 32 samples apart (about 3 s of the firm fold,
+    # a loaded machine's hold-up) snaps at x = 0.11 m and no state past the snap is
+    # found; stepped sample by sample, as simulate_fold does, it holds to sample 160.
+    poses = np.column_stack((firm.x, firm.y, firm.theta))[:161]
+    chord = ClampedStrip(3e5, 1.0)
+    with pytest.raises(SolverError, match='past the snap'):
+        for pose in poses[::32]:
+            chord.step_to(pose)
+    sample_by_sample = ClampedStrip(3e5, 1.0)
+    for pose in poses:
+        sample_by_sample.step_to(pose)
+    assert sample_by_sample.snaps == 0
+    twin = new_twin()
+    for batch in range(0, len(poses), 32):
+        assert twin.follow(list(poses[batch:batch + 32]))
+    assert twin.strip.snaps == 0
+    np.testing.assert_allclose(twin.strip.state.Y[:3], sample_by_sample.state.Y[:3], atol=1e-6)
+
+
+def test_the_twin_steps_no_further_than_its_step_along_the_path():
+    distance = ClampedStrip(3e5, 1.0).distance
+    path = [np.array([0.001 * k, 0.1, 1.0]) for k in range(1, 21)]
+    steps = path_steps(np.array([0.0, 0.1, 1.0]), path, 0.0035, distance)
+    # 1 mm apart, no step over 3.5 mm: every third pose, and the newest.
+    assert [round(1e3 * pose[0]) for pose in steps] == [3, 6, 9, 12, 15, 18, 20]
+    # Poses further apart than the step are each stepped to.
+    wide = [np.array([0.01 * k, 0.1, 1.0]) for k in range(1, 5)]
+    assert len(path_steps(None, wide, 0.0035, distance)) == 4

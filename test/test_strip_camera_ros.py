@@ -76,7 +76,11 @@ def joint_states_pass(node, count):
 
 
 def test_the_camera_is_switched_off_and_on_while_running(camera):
-    node, clouds, _ = camera
+    from folding_interfaces.msg import StripPlacement
+
+    node, clouds, placement = camera
+    # Its own strip, so that it does not depend on the test before it having run.
+    placement.publish(StripPlacement(**PLACEMENT))
     spin_until(node, lambda: len(clouds) >= 1, 30, 'a cloud')
     assert set_node_parameter(node, 'fake_hardware', 'camera_enabled', False).successful
     # A cloud already on its way when it was switched off may still come.
