@@ -129,7 +129,8 @@ STOP_CHECK_PERIOD = 0.1
 class Spin(threading.Thread):
     """``executor.spin_until_future_complete(stop)`` in a thread of its own, where
     ``stop`` completes with the node's own ``done`` future or on :meth:`stop`; what the
-    spin raised is raised again by :meth:`result`."""
+    spin raised, or the exception ``done`` ended with (a thread of the node's own that
+    failed), is raised again by :meth:`result`."""
 
     def __init__(self, executor, done=None):
         from rclpy.task import Future
@@ -137,9 +138,14 @@ class Spin(threading.Thread):
         super().__init__(name='spin')
         self.executor = executor
         self.stopped = Future()
-        if done is not None:
-            done.add_done_callback(lambda _: self.stop())
         self.error = None
+        if done is not None:
+            done.add_done_callback(self._node_done)
+
+    def _node_done(self, done):
+        if done.exception() is not None:
+            self.error = done.exception()
+        self.stop()
 
     def run(self):
         try:
@@ -169,7 +175,8 @@ def run_node(node_factory, node_name, specs, argv=None, threads=None):
     """Validate the parameter files, start ``node_factory()`` and spin it.
 
     A node that ends by itself has a ``done`` future (rclpy.task.Future): the
-    spin returns when it completes. ``threads`` sizes the MultiThreadedExecutor
+    spin returns when it completes, and its exception, if it has one, is the
+    node's failure. ``threads`` sizes the MultiThreadedExecutor
     (None: rclpy's default; a node may set ``executor_threads`` from its
     parameters), so callbacks in different callback groups, or of a reentrant
     group, run concurrently. One thread is a SingleThreadedExecutor: rclpy

@@ -80,8 +80,9 @@ def test_stop_signals_interrupt_the_node_being_built_and_only_note_the_stop_once
         'SIGTERM True nothing SIGTERM', 'SIGINT True nothing SIGTERM'], done.stdout + done.stderr
 
 
-# A node whose spin raises RuntimeError of its own, or that ends by itself (its done
-# future), or that spins until SIGTERM.
+# A node whose spin raises RuntimeError of its own, or whose thread of its own fails
+# (its done future's exception), or that ends by itself (its done future), or that
+# spins until SIGTERM.
 NODE_THAT = '''
 import os, signal, sys
 from folding_common.node_runner import run_node
@@ -98,7 +99,9 @@ class Ending(Node):
     def tick(self):
         if sys.argv[1] == 'fails':
             raise RuntimeError('a failure of its own')
-        if sys.argv[1] == 'ends':
+        elif sys.argv[1] == 'thread_fails':
+            self.done.set_exception(RuntimeError('a failure of its own'))
+        elif sys.argv[1] == 'ends':
             self.done.set_result(True)
         else:
             os.kill(os.getpid(), signal.SIGTERM)
@@ -112,7 +115,7 @@ sys.exit(run_node(Ending, 'ending', (), argv=['ending']))
 
 
 @pytest.mark.parametrize('threads', [1, 2])
-@pytest.mark.parametrize('how, code', [('fails', 1), ('ends', 0), ('is_stopped', 0)])
+@pytest.mark.parametrize('how, code', [('fails', 1), ('thread_fails', 1), ('ends', 0), ('is_stopped', 0)])
 def test_a_node_spun_in_its_thread_fails_ends_or_stops_as_the_main_thread_would(how, code, threads):
     done = subprocess.run([sys.executable, '-c', NODE_THAT, how, str(threads)],
                           capture_output=True, text=True, timeout=120)
