@@ -27,7 +27,12 @@ the joint state whose pose it shows. ``camera_enabled`` switches it off and
 on while running.
 
 Concurrency, so that ``/joint_states`` keeps its rate whatever else happens:
-the node spins in a single-threaded executor (``executor_threads`` 1), whose
+the joint states tick in a thread of their own (``tick_joint_states``, a
+failure there is the node's, through its ``done`` future), not on an
+executor's timer: a wake of rclpy 7.1's executor rebuilds its wait set, and
+with the 100 Hz timer an idle fake hardware took 14.3 % of a core without a
+strip and 14.8 % with one under the camera, in this thread 4.6 % and 7.0 %
+(10 s each, this machine; ``make bench``'s idle row has the cell's). The node spins in a single-threaded executor (``executor_threads`` 1), whose
 callbacks are all short (a trajectory of hundreds of points is converted in
 milliseconds); rclpy 7.1's MultiThreadedExecutor held the joint-state timer
 back for up to a second whenever a message came in: a fold's trajectory
@@ -56,6 +61,7 @@ from folding_common.node_runner import run_node
 
 import math
 import threading
+import time
 from concurrent.futures import CancelledError
 from concurrent.futures.process import BrokenProcessPool
 
@@ -63,6 +69,7 @@ import numpy as np
 from geometry_msgs.msg import Point
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
+from rclpy.task import Future
 from rclpy.time import Time
 from sensor_msgs.msg import JointState, PointCloud2
 from trajectory_msgs.msg import JointTrajectory
@@ -179,8 +186,6 @@ class FakeHardwareNode(Node):
         self.status_pub = self.create_publisher(ControllerStatus, '/dual_arm_controller/status', LATCHED)
         self.create_subscription(JointTrajectory, '/dual_arm_controller/joint_trajectory',
                                  self.on_trajectory, 10, callback_group=commands)
-        self.create_timer(1.0 / self.params['publish_rate'], self.publish_joint_states,
-                          callback_group=MutuallyExclusiveCallbackGroup())
         self.publish_status(self.controller.status)
         self.add_on_set_parameters_callback(lambda parameters: change_at_runtime(
             parameters, RUNTIME_PARAMETERS, NODE_NAME, self.params, self.apply_parameter))
@@ -196,6 +201,23 @@ class FakeHardwareNode(Node):
             self.params['grasp_tolerance'] / rotation_length, seed=self.params['camera_seed'] or None)
         self.live_twin.enabled = self.params['camera_enabled']
         self.live_twin.start()
+        # Completed with the joint-state thread's failure (run_node: the node's failure).
+        self.done = Future()
+        self.ticking = threading.Event()
+        self.ticks = threading.Thread(target=self.tick_joint_states, name='joint_states', daemon=True)
+        self.ticks.start()
+
+    def tick_joint_states(self):
+        """``publish_joint_states`` at ``publish_rate`` until the node is destroyed (module
+        docstring, Concurrency); after a hold-up the next tick comes at once, not a burst."""
+        period = 1.0 / self.params['publish_rate']
+        deadline = time.monotonic()
+        try:
+            while not self.ticking.wait(max(0.0, deadline - time.monotonic())):
+                deadline = max(deadline + period, time.monotonic())
+                self.publish_joint_states()
+        except Exception as exc:  # the node's failure, raised by run_node
+            self.done.set_exception(exc)
 
     def publish_while_up(self, publisher, msg):
         """``publisher.publish(msg)``, or nothing once the context is shut down.
@@ -216,6 +238,8 @@ class FakeHardwareNode(Node):
         self.publish_while_up(self.cloud_pub, xyz_cloud(points, 'world', stamp))
 
     def destroy_node(self):
+        self.ticking.set()
+        self.ticks.join(timeout=5.0)
         self.live_twin.stop()
         stop_workers(self.twin_pool, kill=True)
         super().destroy_node()
