@@ -12,9 +12,11 @@ h_m = 22 mm measured, true eta_m = 7.7e4 1/m^3.
 ``--closed-loop`` folds the same strip twice, open loop and then closed loop
 (the executor re-plans the rest of the fold from the in-fold estimate of the
 fake hardware's strip camera), and reports both displacements and a PNG of
-the in-fold estimate over both folds (``closed_loop_report``). The estimator's
-tables for the strip's length are made first (cached on disk), so the
-estimate is there from the first fold on.
+the in-fold estimate over both folds (``closed_loop_report``).
+
+Every demo makes the estimator's in-fold tables for the strip's length first
+(cached on disk: minutes the first time, then a load), so the in-fold estimate
+is there from the first fold on (``_prepare_in_fold_tables``).
 """
 
 import os
@@ -40,8 +42,7 @@ def run(args):
         overrides['folding_executor'] = [('record_bags', 'true'),
                                          ('bag_dir', os.path.abspath(args.bag_dir))]
     say = (lambda text: None) if args.json else (lambda text: print(text, file=sys.stderr))
-    if args.closed_loop:
-        _prepare_in_fold_tables(strip['length'], say)
+    _prepare_in_fold_tables(strip['length'], say)
     with open(log_path, 'w', encoding='utf-8') as log:
         cell = CellProcesses(overrides=overrides, stdout=log)
         say(f'demo: bringing up the cell on fake hardware (node logs: {log_path})')
@@ -86,7 +87,11 @@ def run(args):
 
 
 def _prepare_in_fold_tables(length, say):
-    """The estimator's in-fold tables for ``length`` (built once, then from the disk cache)."""
+    """The estimator's in-fold tables for ``length`` (built once, then from the disk cache),
+    before the cell comes up, for every demo: the estimator builds them at start too, and
+    a demo's cell stopped before they were done (a fold is 40 s) kept none, so on a fresh
+    cache every demo's estimator took a whole core for its whole life and no demo reported
+    an in-fold estimate."""
     from folding_workcell.categories import load_default_categories
     from material_estimator.in_fold_session import table_etas
     from material_estimator.in_fold_table import trajectory_tables
