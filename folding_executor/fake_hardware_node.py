@@ -32,8 +32,9 @@ failure there is the node's, through its ``done`` future), not on an
 executor's timer: a wake of rclpy 7.1's executor rebuilds its wait set, and
 with the 100 Hz timer an idle fake hardware took 14.3 % of a core without a
 strip and 14.8 % with one under the camera, in this thread 4.6 % and 7.0 %
-(10 s each, this machine; ``make bench``'s idle row has the cell's). The node spins in a single-threaded executor (``executor_threads`` 1), whose
-callbacks are all short (a trajectory of hundreds of points is converted in
+(10 s each, this machine; ``make bench``'s idle row has the cell's). The node
+spins in a single-threaded executor (``executor_threads`` 1), whose callbacks
+are all short (a trajectory of hundreds of points is converted in
 milliseconds); rclpy 7.1's MultiThreadedExecutor held the joint-state timer
 back for up to a second whenever a message came in: a fold's trajectory
 reached the controller 1.0-1.3 s after the executor sent it and no joint state

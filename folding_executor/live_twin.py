@@ -32,8 +32,8 @@ took. Stepped straight to the newest pose after a hold-up, the twin took the
 chord of a curved path: on the firm category's bvp fold (eta_t 1e5) with a
 3e5 strip, steps of 1 or 2 of the trajectory's 400 samples give one snap, as
 the fold's simulation, but steps of 4 samples two snaps and the strip lost in
-the backward phase, of 16 nine snaps, and of 32 (1.6 s, a CI-style hold-up)
-the strip lost at x = 0.11 m in the forward phase: no camera frames for the
+the backward phase, of 16 nine snaps, and of 32 (about 3 s of the 36 s fold, a
+CI-style hold-up) the strip lost at x = 0.11 m in the forward phase: no camera frames for the
 rest of the fold, and a closed-loop fold left open loop ("no in-fold
 estimate for 2 s", a fresh-clone make test beside a busy core).
 
@@ -145,9 +145,9 @@ class LiveTwin:
             if placement is None or offered is None or not path:
                 continue
             if not holding:
-                held = [k for k, pose in enumerate(path) if self.holds_edge(pose)]
-                holding = bool(held)
-                path = path[held[0]:] if held else []
+                edge = next((k for k, pose in enumerate(path) if self.holds_edge(pose)), None)
+                holding = edge is not None
+                path = path[edge:] if holding else []
             if holding and not lost:
                 lost = not self.follow(path)
             if lost or self.strip.snapping or not self.enabled:
