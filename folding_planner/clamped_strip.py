@@ -79,6 +79,7 @@ class ClampedStrip:
         self.clamped = False
         self.pose = None
         self._before = None
+        self._lift_before = None
         self._snapped_from = None
         self._stability = None
         self.snaps = 0
@@ -115,10 +116,17 @@ class ClampedStrip:
         if abs(height - start) <= 1e-12:
             return
         if height <= model.Y_REST:
-            self.state = flat_state(self.length, self.eta, self.mesh)
+            self.state, self._lift_before = flat_state(self.length, self.eta, self.mesh), None
             return
-        self.state = follow(lambda h: lifting_conditions(self.length, h), self.state, start, height,
-                            self.eta, name=f'lift eta = {self.eta:g}', step=abs(height - start))[-1].state
+        # The secant through the lift's state before, when the gripper rises (or sinks)
+        # on: near the flat strip Newton needs 8 iterations a solve from the last state
+        # alone (0.64 s for 40 frames of a 3e5 strip's lift, 0.07 s with the secant).
+        before = self._lift_before
+        if before is not None and (start - before.t) * (height - start) <= 0.0:
+            before = None
+        steps = follow(lambda h: lifting_conditions(self.length, h), self.state, start, height,
+                       self.eta, name=f'lift eta = {self.eta:g}', step=abs(height - start), before=before)
+        self.state, self._lift_before = steps[-1].state, steps[-2]
 
     def _clamp(self, pose):
         """Close the clamp at ``pose``: lift on a free hinge to its height, then move
