@@ -24,7 +24,10 @@ append, no solve) and
 3. shows the newest state to the camera (``strip_camera.observe_profile``),
    maps the points into the world frame and hands them to ``publish`` with
    the newest pose's stamp: the frame shows the strip at the instant of that
-   joint state.
+   joint state. A thread catching up on a long path also shows the state it
+   has reached, with that pose's stamp, once per camera period on the way
+   (``follow``'s ``show``): the estimator and the closed loop get late frames
+   rather than none until the twin has caught up.
 
 The strip's equilibrium depends on the path, not only on the pose: where it
 snaps, and whether a state past the snap is found, follow the path the gripper
@@ -64,16 +67,16 @@ STEP = 0.004
 
 
 def path_steps(last, poses, step, distance):
-    """The poses of ``poses`` (the gripper's path since ``last``, None before the
-    first) the strip is stepped to: each at most ``step`` from the one before where
-    two poses of the path are not further apart, the newest last.
+    """The indices of the poses of ``poses`` (the gripper's path since ``last``, None
+    before the first) the strip is stepped to: each at most ``step`` from the one
+    before where two poses of the path are not further apart, the newest last.
     ``distance(a, b)`` measures a pose change."""
     chosen = []
-    for pose, following in zip(poses, poses[1:]):
-        if last is None or distance(last, following) > step:
-            chosen.append(pose)
-            last = pose
-    chosen.append(poses[-1])
+    for k in range(len(poses) - 1):
+        if last is None or distance(last, poses[k + 1]) > step:
+            chosen.append(k)
+            last = poses[k]
+    chosen.append(len(poses) - 1)
     return chosen
 
 
@@ -95,7 +98,6 @@ class LiveTwin:
         self.rng = np.random.default_rng(seed)
         self.enabled = True
         self._lock = threading.Lock()
-        self._offered = None
         self._path = []
         self._placement = None
         self._placed = False
@@ -116,13 +118,13 @@ class LiveTwin:
         with self._lock:
             self._placement = placement
             self._placed = True
-            self._path = [np.asarray(pose, dtype=float) for pose in path]
+            # their stamps are not kept: no frame shows them
+            self._path = [(None, np.asarray(pose, dtype=float)) for pose in path]
 
     def offer(self, stamp, pose):
         """The newest executed grasp pose ``(x, y, theta)`` (fold plane) and its stamp."""
         with self._lock:
-            self._offered = (stamp, pose)
-            self._path.append(np.asarray(pose, dtype=float))
+            self._path.append((stamp, np.asarray(pose, dtype=float)))
 
     def holds_edge(self, pose):
         """Whether the gripper is at the flat strip's edge (it takes hold there)."""
@@ -136,36 +138,50 @@ class LiveTwin:
         while not self._stop.wait(max(0.0, deadline - time.monotonic())):
             deadline = max(deadline + self.period, time.monotonic())
             with self._lock:
-                offered, placed, path, self._path = self._offered, self._placed, self._path, []
+                placed, path, self._path = self._placed, self._path, []
                 if placed:
                     placement, self._placed = self._placement, False
             if placed:
                 self.strip.reset()
                 holding, lost = False, False
-            if placement is None or offered is None or not path:
+            if placement is None or not path:
                 continue
+            newest = path[-1]
             if not holding:
-                edge = next((k for k, pose in enumerate(path) if self.holds_edge(pose)), None)
+                edge = next((k for k, (_, pose) in enumerate(path) if self.holds_edge(pose)), None)
                 holding = edge is not None
                 path = path[edge:] if holding else []
             if holding and not lost:
-                lost = not self.follow(path)
-            if lost or self.strip.snapping or not self.enabled:
-                continue
-            stamp, pose = offered
-            state = self.strip.state
-            points = observe_profile(state.s, state.x, state.y, pose[:2], self.camera, self.rng)
-            self.publish(strip_points_in_world(self.world_from_table, placement, points[:, 0], points[:, 1]),
-                         stamp)
-            self.frames += 1
+                stamps, poses = zip(*path)
+                lost = not self.follow(poses, lambda k: self.show(placement, stamps[k], poses[k]))
+            if not lost:
+                self.show(placement, *newest)
 
-    def follow(self, path):
-        """Step the held strip along ``path`` (``path_steps``); False when it is lost."""
-        for pose in path_steps(self.strip.pose, path, STEP * self.strip.length, self.strip.distance):
+    def show(self, placement, stamp, pose):
+        """One camera frame of the strip as it is, held at ``pose`` at ``stamp``: none
+        while it snaps, none of a pose without a stamp, none with the camera off."""
+        if self.strip.snapping or stamp is None or not self.enabled:
+            return
+        state = self.strip.state
+        points = observe_profile(state.s, state.x, state.y, pose[:2], self.camera, self.rng)
+        self.publish(strip_points_in_world(self.world_from_table, placement, points[:, 0], points[:, 1]),
+                     stamp)
+        self.frames += 1
+
+    def follow(self, poses, show=None):
+        """Step the held strip along ``poses`` (``path_steps``); False when it is lost.
+        ``show(k)``, when given, is called after a step to ``poses[k]`` that ends a
+        camera period since the last call (a thread catching up still sends frames)."""
+        frame = time.monotonic() + self.period
+        steps = path_steps(self.strip.pose, poses, STEP * self.strip.length, self.strip.distance)
+        for k in steps:
             try:
-                self.strip.step_to(pose)
+                self.strip.step_to(poses[k])
             except FoldingCellError as reason:
-                self.warn(f'strip twin lost at x = {pose[0]:.3f}, y = {pose[1]:.3f} m: {reason}; '
+                self.warn(f'strip twin lost at x = {poses[k][0]:.3f}, y = {poses[k][1]:.3f} m: {reason}; '
                           'no camera frames until the next strip')
                 return False
+            if show is not None and k != steps[-1] and time.monotonic() >= frame:
+                show(k)
+                frame = time.monotonic() + self.period
         return True

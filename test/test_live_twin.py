@@ -112,7 +112,20 @@ def test_the_twin_steps_no_further_than_its_step_along_the_path():
     path = [np.array([0.001 * k, 0.1, 1.0]) for k in range(1, 21)]
     steps = path_steps(np.array([0.0, 0.1, 1.0]), path, 0.0035, distance)
     # 1 mm apart, no step over 3.5 mm: every third pose, and the newest.
-    assert [round(1e3 * pose[0]) for pose in steps] == [3, 6, 9, 12, 15, 18, 20]
+    assert [round(1e3 * path[k][0]) for k in steps] == [3, 6, 9, 12, 15, 18, 20]
     # Poses further apart than the step are each stepped to.
     wide = [np.array([0.01 * k, 0.1, 1.0]) for k in range(1, 5)]
     assert len(path_steps(None, wide, 0.0035, distance)) == 4
+
+
+def test_a_twin_catching_up_shows_the_strip_at_the_poses_it_has_reached(firm):
+    # A camera period of 1 ms: every step of a long path ends one.
+    poses = list(np.column_stack((firm.x, firm.y, firm.theta))[:60])
+    twin = new_twin()
+    twin.period = 1e-3
+    shown = []
+    assert twin.follow(poses, show=lambda k: shown.append((k, twin.strip.state.y[-1])))
+    assert len(shown) > 10 and all(a[0] < b[0] for a, b in zip(shown, shown[1:]))
+    assert shown[-1][0] < len(poses) - 1, 'the newest pose is shown by the thread, not by follow'
+    for k, height in shown:
+        assert height == pytest.approx(poses[k][1], abs=1e-6)
