@@ -77,18 +77,58 @@ class Probe(CellClient):
     def __init__(self):
         from sensor_msgs.msg import PointCloud2
 
-        from folding_executor.cell_io import stamp_seconds
         from folding_interfaces.msg import InFoldEstimate
 
         super().__init__('closed_loop_probe')
-        self.estimates = []
+        self.estimates, self.estimate_lags = [], []
         self.node.create_subscription(InFoldEstimate, '/material_estimator/in_fold_estimate',
-                                      self.estimates.append, 50)
-        self.cloud_stamps = []
+                                      self.on_estimate, 50)
+        self.cloud_stamps, self.cloud_lags = [], []
         # A fold's clouds held between spins: 40 s of the camera's 20 Hz.
-        self.node.create_subscription(PointCloud2, '/strip_camera/points',
-                                      lambda msg: self.cloud_stamps.append(stamp_seconds(msg.header.stamp)), 800)
+        self.node.create_subscription(PointCloud2, '/strip_camera/points', self.on_cloud, 800)
         self.clouds = self.node.create_publisher(PointCloud2, '/strip_camera/points', 10)
+
+    def lag(self, msg):
+        """How long after its stamp ``msg`` came [s]."""
+        from folding_executor.cell_io import stamp_seconds
+
+        return self.node.get_clock().now().nanoseconds * 1e-9 - stamp_seconds(msg.header.stamp)
+
+    def on_cloud(self, msg):
+        from folding_executor.cell_io import stamp_seconds
+
+        self.cloud_stamps.append(stamp_seconds(msg.header.stamp))
+        self.cloud_lags.append(self.lag(msg))
+
+    def on_estimate(self, msg):
+        self.estimates.append(msg)
+        self.estimate_lags.append(self.lag(msg))
+
+    def camera_record(self, clouds, estimates):
+        """What the camera and the estimator gave since ``len(cloud_stamps)`` was
+        ``clouds`` and ``len(estimates)`` was ``estimates``: a failed closed-loop
+        assertion says whether frames stopped coming or the estimator refused them."""
+        import numpy as np
+
+        from folding_executor.cell_io import stamp_seconds
+
+        def gaps(stamps):
+            if len(stamps) < 2:
+                return 'no gap'
+            k = int(np.argmax(np.diff(stamps)))
+            return f'largest gap {stamps[k + 1] - stamps[k]:.2f} s, {stamps[k] - stamps[0]:.1f} s after the first'
+
+        stamps = self.cloud_stamps[clouds:]
+        fitted = self.estimates[estimates:]
+        lags = self.cloud_lags[clouds:]
+        text = (f'{len(stamps)} camera clouds ({gaps(stamps)}, ' + (f'largest lag {max(lags):.2f} s' if lags else '')
+                + f'), {len(fitted)} in-fold estimates')
+        if fitted:
+            last = fitted[-1]
+            text += (f' ({gaps([stamp_seconds(m.header.stamp) for m in fitted])}, largest lag '
+                     f'{max(self.estimate_lags[estimates:]):.2f} s; frames rejected '
+                     f'{last.frames_rejected}, clouds rejected {last.clouds_rejected})')
+        return text
 
     def fold_with_feedback(self, goal, until=None, timeout=200):
         """Send ``goal``; ``(handle, feedbacks)`` once ``until(feedbacks)`` holds, or

@@ -26,10 +26,12 @@ def test_a_closed_loop_fold_of_the_wrong_category_lands_closer_than_the_open_loo
     probe = cell.get(3.0e5)
     status, open_result, _ = probe.fold_with_feedback(fold_goal(closed_loop=False))
     assert status == GoalStatus.STATUS_SUCCEEDED, open_result.message
+    clouds, estimates = len(probe.cloud_stamps), len(probe.estimates)
     status, closed_result, feedbacks = probe.fold_with_feedback(fold_goal(closed_loop=True))
     assert status == GoalStatus.STATUS_SUCCEEDED, closed_result.message
     print(f'\neta_m 3e5 on the firm trajectory: d open loop {1e3 * open_result.displacement:+.2f} mm, '
-          f'closed loop {1e3 * closed_result.displacement:+.2f} mm; {closed_result.message}')
+          f'closed loop {1e3 * closed_result.displacement:+.2f} mm; {closed_result.message}; '
+          f'{probe.camera_record(clouds, estimates)}')
     assert math.isfinite(open_result.displacement) and math.isfinite(closed_result.displacement)
     assert abs(closed_result.displacement) < abs(open_result.displacement)
     assert not open_result.switches
