@@ -5,6 +5,7 @@ fake_hardware:
     limit_tolerance: 0.001     # relative margin over the velocity/acceleration limits
     start_tolerance: 0.001     # [rad] a point at time 0 may be this far from the current position
     eta_m: 7.7e+4              # [1/m^3] the twin strip's true material (Table 1 denim)
+    friction_curvature: 0.0    # [1/m] the twin's internal friction kappa_f = M0/B; 0: ideal elastic
     strip_length: 1.0          # [m] the twin strip's length
     twin_samples: 400          # poses of the executed grasp path the twin is folded along
     grasp_tolerance: 0.002     # [m] the gripper holds the flat edge when this close

@@ -16,7 +16,11 @@ a strip of the true ``eta_m`` and ``strip_length`` is folded along it (eq. 9) an
 the outcome is published, latched, on ``/fake_hardware/fold_outcome``
 (``FoldOutcome``), the strip's shape at the touch on
 ``/fake_hardware/strip_marker`` (``visualization_msgs/Marker``, a topic the
-recorder records by default).
+recorder records by default). With ``friction_curvature`` the twin is a fabric
+with internal friction (the bending law with hysteresis, issue 23): the outcome
+is its fold, and its message gives the ideal elastic strip's beside it, so a fold
+planned on the elastic model meets the mismatch a real cell meets. The strip
+camera's strip stays elastic (below).
 
 Strip camera: the same strip followed live along the executed poses
 (``live_twin``, a thread of its own fed by the joint-state tick) and seen by a
@@ -24,7 +28,9 @@ calibrated side camera (``strip_camera``: point spacing, occlusion by the
 gripper, dropout, noise), published as ``sensor_msgs/PointCloud2`` in the
 ``world`` frame on ``/strip_camera/points`` at ``camera_rate``, stamped with
 the joint state whose pose it shows. ``camera_enabled`` switches it off and
-on while running.
+on while running. It is the elastic strip of ``eta_m`` whatever the friction:
+the estimator's in-fold tables are elastic, and a frictional strip followed live
+(an incremental problem per frame, ``folding_planner.strip.incremental``) is not built.
 
 Concurrency, so that ``/joint_states`` keeps its rate whatever else happens:
 the joint states tick in a thread of their own (``tick_joint_states``, a
@@ -104,6 +110,10 @@ PARAMETERS = (
     ParamSpec('start_tolerance', 1e-3,
               'largest distance of a point at time 0 from the current position [rad]', min=0.0, max=0.5),
     ParamSpec('eta_m', 7.7e4, "the twin strip's true weight-to-stiffness ratio [1/m^3]", min=1e3, max=1e6),
+    ParamSpec('friction_curvature', 0.0,
+              "the twin strip's internal friction, the friction curvature kappa_f = M0 / B of its "
+              'bending law [1/m] (planner README; Table 1 fabrics 5-54); 0: the ideal elastic strip',
+              min=0.0, max=200.0),
     ParamSpec('strip_length', 1.0, "the twin strip's length [m]", min=0.1, max=2.0),
     ParamSpec('twin_samples', 400, 'poses of the executed grasp path the twin is folded along',
               min=20, max=5000),
@@ -129,6 +139,16 @@ PARAMETERS = (
 )
 
 RUNTIME_PARAMETERS = ('speed_scale', 'camera_enabled')
+
+
+def outcome_message(twin, friction):
+    """The fold outcome's text: the displacement, and with friction the elastic strip's."""
+    text = (f'displacement {1e3 * twin.displacement:.2f} mm' if twin.touched
+            else 'the upper layer never touched the lower one')
+    if friction:
+        elastic = 'never touched' if twin.elastic is None else f'{1e3 * twin.elastic:.2f} mm'
+        text += f' with internal friction kappa_f = {friction:g} 1/m (the ideal elastic strip: {elastic})'
+    return text
 
 
 def trajectory_command(msg):
@@ -313,7 +333,7 @@ class FakeHardwareNode(Node):
         future = self.twin_pool.submit(
             fold_twin, recorded, self.params['strip_length'], self.params['eta_m'],
             self.params['twin_samples'], self.config['timing']['rotation_length'],
-            self.params['grasp_tolerance'])
+            self.params['grasp_tolerance'], self.params['friction_curvature'])
         future.add_done_callback(lambda done: self.publish_outcome(done, placement))
 
     def publish_outcome(self, future, placement):
@@ -328,8 +348,7 @@ class FakeHardwareNode(Node):
         else:
             outcome.valid = twin.touched
             outcome.displacement = twin.displacement
-            outcome.message = (f'displacement {1e3 * twin.displacement:.2f} mm' if twin.touched
-                               else 'the upper layer never touched the lower one')
+            outcome.message = outcome_message(twin, self.params['friction_curvature'])
             self.publish_strip(placement, twin.x, twin.y)
         if not self.context.ok():
             return

@@ -12,7 +12,10 @@ executed path is at ``x = 0``, on the table, ``theta = pi``); the approach befor
 it is no part of the fold. That path, resampled evenly along its arc length
 as the planner samples a trajectory (``twin_fold_path``), is what
 ``folding_planner.simulation.simulate_fold`` (eq. 9) folds the twin's material
-along; its displacement is the fold's outcome.
+along; its displacement is the fold's outcome. A twin with internal friction
+(``friction``, the friction curvature of its bending law) folds with it, and
+the ideal elastic strip of the same eta is folded beside it: the fabric's
+outcome and the planner's model on the same executed path.
 """
 
 import math
@@ -130,33 +133,44 @@ def fold_plane_path(cell, placement, arm, q_rows):
     return tuple(np.array(values) for values in zip(*poses))
 
 
-def simulate_executed_fold(path, eta_m):
-    """Eq. (9) along the executed path: the twin's ``FoldSimulation``."""
-    return simulate_fold(path, eta_m)
+def simulate_executed_fold(path, eta_m, friction=0.0):
+    """Eq. (9) along the executed path: the twin's ``FoldSimulation``; with
+    ``friction``, the friction curvature ``kappa_f`` [1/m] of its bending law
+    (``folding_planner.strip.hysteresis``)."""
+    return simulate_fold(path, eta_m, friction=friction)
 
 
 @dataclass(frozen=True)
 class TwinFold:
     """What folding the twin gives the fake hardware: small and picklable (it comes back
-    from a worker process), the strip's shape at the end in the fold plane."""
+    from a worker process), the strip's shape at the end in the fold plane. With
+    friction, ``elastic`` is the displacement the ideal elastic strip of the same eta
+    has on the same path (None without friction, or when it never touched)."""
 
     touched: bool
     displacement: float
     x: np.ndarray
     y: np.ndarray
+    elastic: float = None
 
 
-def fold_twin(poses, length, eta_m, samples, rotation_length, grasp_tolerance):
+def fold_twin(poses, length, eta_m, samples, rotation_length, grasp_tolerance, friction=0.0):
     """The twin folded (eq. 9) along the recorded grasp ``poses`` (fold-plane
-    ``(x, y, theta)`` rows), on :func:`twin_fold_path`.
+    ``(x, y, theta)`` rows), on :func:`twin_fold_path`, with the friction curvature
+    ``friction`` [1/m] (0: the ideal elastic strip); with friction also the elastic
+    strip, for the planner's model beside the fabric's.
 
     The fake hardware runs it in a worker process: seconds of Python numerics would
     otherwise hold the GIL its 100 Hz controller loop needs."""
     path = twin_fold_path(*np.array(poses).T, length, samples, rotation_length, grasp_tolerance)
-    simulation = simulate_executed_fold(path, eta_m)
+    simulation = simulate_executed_fold(path, eta_m, friction)
+    elastic = None
+    if friction:
+        ideal = simulate_executed_fold(path, eta_m)
+        elastic = float(ideal.displacement) if ideal.touched else None
     final = simulation.states[-1]
     return TwinFold(bool(simulation.touched), float(simulation.displacement),
-                    np.asarray(final.x, dtype=float), np.asarray(final.y, dtype=float))
+                    np.asarray(final.x, dtype=float), np.asarray(final.y, dtype=float), elastic)
 
 
 def strip_points_in_world(world_from_table, placement, x, y):

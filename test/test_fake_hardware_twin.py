@@ -99,6 +99,30 @@ def test_twin_folded_along_the_executed_path_matches_the_offline_simulation(cell
     assert abs(twin.displacement - offline.displacement) <= 1e-3
 
 
+@pytest.mark.slow
+def test_a_twin_with_internal_friction_folds_as_the_frictional_simulation_and_reports_the_elastic_one(
+        cell, config):
+    # Table 1's denim (eta_m 7.7e4) with its kind's published friction curvature, 40.4 per m
+    # (folding_planner/fabrics_kes.yaml, Kumari & Khurana 2016), on the paper's 1e5 trajectory:
+    # friction moves its d by about 4 mm (planner README, d against the friction).
+    from folding_executor.fake_hardware_node import outcome_message
+    from folding_planner.trajectories import plan_trajectory
+    from folding_workcell.strip_twin import fold_twin
+
+    eta_m, kappa_f = 7.7e4, 40.4
+    poses = np.column_stack(mock_executed_path(cell, config, plan_trajectory(1e5, 1.0, 'bvp-paper')))
+    twin = fold_twin(poses, 1.0, eta_m, 400, 0.1, 2e-3, friction=kappa_f)
+    path = twin_fold_path(*poses.T, 1.0, 400, 0.1, 2e-3)
+    frictional, elastic = simulate_executed_fold(path, eta_m, kappa_f), simulate_executed_fold(path, eta_m)
+    assert twin.touched and frictional.touched and elastic.touched
+    assert twin.displacement == pytest.approx(frictional.displacement, abs=1e-9)
+    assert twin.elastic == pytest.approx(elastic.displacement, abs=1e-9)
+    assert abs(twin.displacement - twin.elastic) > 1e-3
+    message = outcome_message(twin, kappa_f)
+    assert f'{1e3 * twin.displacement:.2f} mm' in message and f'elastic strip: {1e3 * twin.elastic:.2f} mm' in message
+    assert fold_twin(poses, 1.0, eta_m, 400, 0.1, 2e-3).elastic is None
+
+
 def test_twin_path_is_sampled_as_the_planner_samples_a_trajectory():
     from folding_planner.trajectories import ANGLE_WEIGHT
 

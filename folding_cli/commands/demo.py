@@ -7,7 +7,9 @@ category), records the fold as an MCAP bag, stops the cell and prints the
 report: with the bag, also the twin check (``folding_recorder.report.twin_check``:
 the planned-path and executed-path d of the twin's material, their
 difference and d per mm of path offset). Defaults: Table 1's denim,
-h_m = 22 mm measured, true eta_m = 7.7e4 1/m^3.
+h_m = 22 mm measured, true eta_m = 7.7e4 1/m^3. ``--twin-friction`` gives the
+strip internal friction (the fold's outcome is the fabric's, with the ideal
+elastic strip's beside it).
 
 ``--closed-loop`` folds the same strip twice, open loop and then closed loop
 (the executor re-plans the rest of the fold from the in-fold estimate of the
@@ -37,6 +39,7 @@ def run(args):
     os.makedirs('log', exist_ok=True)
     log_path = os.path.abspath(os.path.join('log', f'demo-{time.strftime("%Y%m%d-%H%M%S")}.log'))
     overrides = {'fake_hardware': [('eta_m', repr(float(args.eta_m))),
+                                   ('friction_curvature', repr(float(args.twin_friction))),
                                    ('strip_length', repr(float(strip['length'])))]}
     if not args.no_bag:
         overrides['folding_executor'] = [('record_bags', 'true'),
@@ -58,15 +61,18 @@ def run(args):
             if missing:
                 raise FoldClientError(f'the cell did not come up within {args.ready_timeout:g} s; '
                                       f'missing: {"; ".join(missing)} (see {log_path})')
+            friction = (f', internal friction kappa_f = {args.twin_friction:g} 1/m' if args.twin_friction
+                        else '')
             say(f'demo: folding a {strip["length"]:g} m x {strip["width"]:g} m strip, '
-                f'measured h_m = {args.h_m * 1e3:.1f} mm, true eta_m = {args.eta_m:.3g} 1/m^3')
+                f'measured h_m = {args.h_m * 1e3:.1f} mm, true eta_m = {args.eta_m:.3g} 1/m^3{friction}')
             if args.closed_loop:
                 result = _open_and_closed_loop(strip, args, say)
             else:
                 result = send_fold(strip, h_m=args.h_m, method=args.method, progress=not args.json)
         finally:
             codes = cell.stop()
-    result.update({'h_m': args.h_m, 'eta_m': args.eta_m, 'node_exit_codes': codes,
+    result.update({'h_m': args.h_m, 'eta_m': args.eta_m, 'twin_friction': args.twin_friction,
+                   'node_exit_codes': codes,
                    'log': log_path})
     if args.closed_loop:
         from folding_cli.closed_loop_report import format_closed_loop_report
@@ -148,6 +154,10 @@ def register(subparsers, common):
                         help='measured folded height [m] (default 0.022, Table 1 denim)')
     parser.add_argument('--eta-m', type=float, default=7.7e4,
                         help='true eta of the fake hardware\'s strip [1/m^3] (default 7.7e4)')
+    parser.add_argument('--twin-friction', type=float, default=0.0, metavar='KAPPA_F',
+                        help="internal friction of the fake hardware's strip, the friction curvature "
+                             'kappa_f [1/m] (denim 40.4: `estimate --fabric-kind denim`); the outcome gives '
+                             'the ideal elastic strip beside it (default 0: elastic)')
     parser.add_argument('--ready-timeout', type=float, default=90.0,
                         help='seconds to wait for the cell to come up (default 90)')
     parser.add_argument('--bag-dir', default='bags',
