@@ -18,6 +18,7 @@ import time
 from dataclasses import dataclass, field
 
 from folding_cli import stopping
+from folding_common.lifeline import child_environment, lifeline
 from folding_common.paths import config_dir
 
 # [s] How long the stop waits for the nodes to end after SIGINT before it sends SIGTERM.
@@ -62,22 +63,30 @@ class CellProcesses:
     stdout: object = None
     log_dir: str = None
     stop_lock: object = field(default_factory=threading.Lock, repr=False, compare=False)
+    lifeline_fd: int = field(default=None, repr=False, compare=False)
 
     def start(self):
         """Start the nodes; a signal that stops the command stops them
-        (``folding_cli.stopping``), whatever the command does then."""
-        for name in self.nodes:
-            command = node_command(name, self.config, self.overrides.get(name, ()))
-            with stopping.starting():
-                stopping.register(self.stop)
-                if self.log_dir is None:
-                    self.processes[name] = subprocess.Popen(
-                        command, start_new_session=True, stdout=self.stdout,
-                        stderr=subprocess.STDOUT if self.stdout is not None else None)
-                    continue
-                with open(self.log_path(name), 'wb') as log:
-                    self.processes[name] = subprocess.Popen(
-                        command, start_new_session=True, stdout=log, stderr=subprocess.STDOUT)
+        (``folding_cli.stopping``), whatever the command does then, and a command
+        that ends without one (SIGKILL) ends them by their lifeline
+        (``folding_common.lifeline``: this object holds its write end until ``stop``)."""
+        read_end, self.lifeline_fd = lifeline()
+        spawn = dict(start_new_session=True, pass_fds=(read_end,), env=child_environment(read_end))
+        try:
+            for name in self.nodes:
+                command = node_command(name, self.config, self.overrides.get(name, ()))
+                with stopping.starting():
+                    stopping.register(self.stop)
+                    if self.log_dir is None:
+                        self.processes[name] = subprocess.Popen(
+                            command, stdout=self.stdout,
+                            stderr=subprocess.STDOUT if self.stdout is not None else None, **spawn)
+                        continue
+                    with open(self.log_path(name), 'wb') as log:
+                        self.processes[name] = subprocess.Popen(
+                            command, stdout=log, stderr=subprocess.STDOUT, **spawn)
+        finally:
+            os.close(read_end)
         return self
 
     def log_path(self, name):
@@ -100,6 +109,9 @@ class CellProcesses:
         end with a traceback."""
         with self.stop_lock:
             codes = self._stop(grace)
+            if self.lifeline_fd is not None:
+                os.close(self.lifeline_fd)
+                self.lifeline_fd = None
         stopping.unregister(self.stop)
         return codes
 

@@ -64,10 +64,12 @@ soak``, 40, 40 and 100 folds), by 1.6 MiB with two (40 folds).
 """
 
 import ctypes
+import os
 import signal
 import sys
 import threading
 
+from folding_common import lifeline
 from folding_common.errors import FoldingCellError
 from folding_common.params import (
     ParameterFileError, params_file_from_args, validate_overrides, validate_params_file)
@@ -198,6 +200,8 @@ def run_node(node_factory, node_name, specs, argv=None, threads=None):
     from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor, SingleThreadedExecutor
 
     signals = StopSignals()
+    # The starter gone (a SIGKILL, a crash): stop as on Ctrl-C (folding_common.lifeline).
+    lifeline.watch(lambda: os.kill(os.getpid(), signal.SIGINT))
     rclpy.init(args=argv)
     node = None
     try:

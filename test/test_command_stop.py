@@ -39,6 +39,9 @@ CASES = {
                         signal.SIGTERM),
     'bringup SIGHUP': (['bringup', '--nodes', 'folding_planner'], ['folding_planner'],
                        signal.SIGHUP),
+    # No handler runs: the node ends by its lifeline (folding_common.lifeline).
+    'bringup SIGKILL': (['bringup', '--nodes', 'folding_planner'], ['folding_planner'],
+                        signal.SIGKILL),
     'bench SIGTERM': (['bench', '--repeats', '1', '--filter', 'estimator service: 50*'],
                       ['material_estimator'], signal.SIGTERM),
     'demo SIGINT': (['demo', '--no-bag'],
@@ -118,8 +121,9 @@ def test_a_command_stopped_by_a_signal_leaves_no_process_behind(case, probe, tmp
         output = (tmp_path / 'command.log').read_text(errors='replace')[-3000:]
         assert not left, (f'{case}: {len(left)} of the {len(started)} processes the command '
                           f'had started still ran {GONE_CEILING} s after its signal:\n{output}')
-        # The bring-up's stop is its ordinary end; any other command was stopped.
-        expected = 0 if arguments[0] == 'bringup' else 128 + signum
+        # The bring-up's stop is its ordinary end; any other command was stopped; a
+        # SIGKILL ends a process without its say.
+        expected = -signum if signum == signal.SIGKILL else 0 if arguments[0] == 'bringup' else 128 + signum
         assert code == expected, f'{case}: exit code {code}, expected {expected}:\n{output}'
     finally:
         if command.poll() is None:
