@@ -19,7 +19,11 @@ here by ``ClampedStrip.step_to``, from the state at the last pose to the next:
   two Newton solves.
 
 Every new state's stability is checked (``stability``, as ``simulate_fold``
-does, at the poses as they come: no bisection between them). A limit point of the
+does, at the poses as they come: no bisection between them) where its margin
+can be small; where the last checks' margin is far from zero and falls slowly,
+up to ``MAX_UNCHECKED`` steps go unchecked, and a check that fails after them
+finds the first unstable state among them (``_may_skip``, ``_snap_unchecked``:
+the snaps of a check at every step). A limit point of the
 family or a state that is not stable (the strip snaps) is passed as
 ``simulate_fold`` passes it: the strip falls, gripper held at the new pose, by the gradient flow
 of its energy (``fall``) from the last state before the snap (its discrete
@@ -57,6 +61,17 @@ SNAP_TRAVEL = 0.06
 # A secant through the state before is used when the two moves point the same
 # way (cosine of the angle between them above this); else the last state is the guess.
 SECANT_ALIGNMENT = 0.9
+# Stability is checked where the margin can be small (``_may_skip``): a step goes
+# unchecked while the margin, extrapolated from the last two checks with twice
+# their rate of fall, stays above this fraction of the last one. Near a limit
+# point the margin falls as the square root of the distance to it, and a secant
+# of two checks before it falls at most half as fast as the margin there, so the
+# doubled rate never skips past a zero; at most MAX_UNCHECKED steps in a row.
+# A check that fails after unchecked steps finds the first unstable one among
+# them and snaps there, as checking every step does.
+MARGIN_KEPT = 0.5
+MARGIN_RATE_SAFETY = 2.0
+MAX_UNCHECKED = 3
 
 
 class ClampedStrip:
@@ -82,7 +97,17 @@ class ClampedStrip:
         self._lift_before = None
         self._snapped_from = None
         self._stability = None
+        self._clear_checks()
         self.snaps = 0
+
+    def _clear_checks(self):
+        """No stability check yet on this piece of the branch."""
+        # (path travel, margin) of the last two checks; the state of the last; the
+        # steps accepted since, unchecked: (start pose, state there, pose, state, secant before)
+        self._checks = []
+        self._checked_state = None
+        self._unchecked = []
+        self._travel = 0.0
 
     @property
     def snapping(self):
@@ -138,6 +163,43 @@ class ClampedStrip:
                             0.0, 1.0, self.eta, name=f'clamp eta = {self.eta:g}', step=0.25,
                             max_step=0.5)[-1].state
         self.clamped, self.pose, self._before = True, pose, None
+        self._clear_checks()
+
+    def _may_skip(self, travel):
+        """Whether the step that ends at path ``travel`` may go unchecked (``MARGIN_KEPT``)."""
+        if len(self._checks) < 2 or len(self._unchecked) >= MAX_UNCHECKED:
+            return False
+        (t1, m1), (t2, m2) = self._checks
+        if m2 <= 0.0 or t2 <= t1:
+            return False
+        fall_rate = max(0.0, (m1 - m2) / (t2 - t1))
+        return m2 - MARGIN_RATE_SAFETY * fall_rate * (travel - t2) > MARGIN_KEPT * m2
+
+    def _first_unstable(self):
+        """The index in ``_unchecked`` of the first step whose state is not stable, or None."""
+        previous, previous_state = self._stability, self._checked_state
+        for k, (_, _, _, state, _) in enumerate(self._unchecked):
+            check = stability(state, previous=previous, previous_state=previous_state)
+            if not check.stable:
+                return k
+            previous, previous_state = check, state
+        return None
+
+    def _snap_unchecked(self, pose):
+        """Snap where a check of every step would have, at the first unstable unchecked
+        step, if there is one, and step on along the poses after it to ``pose``;
+        whether it did."""
+        k = self._first_unstable()
+        if k is None:
+            return False
+        start, last, at, _, before = self._unchecked[k]
+        later = [step[2] for step in self._unchecked[k + 1:]] + [pose]
+        self.pose, self._before = start, before
+        self._clear_checks()
+        self._snap(start, last, at)
+        for following in later:
+            self.step_to(following)
+        return True
 
     def _follow(self, pose):
         """Eq. (9) continued from ``self.pose`` to ``pose`` along the straight line between them."""
@@ -156,14 +218,22 @@ class ClampedStrip:
                          self.eta, name=f'clamped strip eta = {self.eta:g}', step=1.0, max_step=1.0,
                          min_step=MIN_STEP, before=before)[-1].state
         except LimitPointError as snap:
-            self._snap(start + snap.t * move, snap.last_state, pose)
+            if not self._snap_unchecked(pose):
+                self._snap(start + snap.t * move, snap.last_state, pose)
             return
-        check = stability(new, previous=self._stability, previous_state=last)
-        if not check.stable:
-            # the branch goes on through states the strip cannot hold: it snaps here
-            self._snap(start, last, pose)
-            return
-        self.state, self._stability = new, check
+        travel = self._travel + self.distance(start, pose)
+        if self._may_skip(travel):
+            self._unchecked.append((start, last, pose, new, self._before))
+        else:
+            check = stability(new, previous=self._stability, previous_state=last if self._checked_state is None else self._checked_state)
+            if not check.stable:
+                # the branch goes on through states the strip cannot hold: it snaps here
+                if not self._snap_unchecked(pose):
+                    self._snap(start, last, pose)
+                return
+            self._stability, self._checked_state, self._unchecked = check, new, []
+            self._checks = self._checks[-1:] + [(travel, check.margin)]
+        self.state, self._travel = new, travel
         self._before = (start, last)
         self.pose = pose
 
@@ -186,6 +256,7 @@ class ClampedStrip:
             return
         self._snapped_from, self._before, self.pose = None, None, pose
         self._stability = None
+        self._clear_checks()
 
 
 def _past_snap(last, pose, eta, length):

@@ -79,3 +79,38 @@ def test_the_strip_is_reset_flat_and_unheld():
     np.testing.assert_allclose(strip.state.y, model.Y_REST)
     R = collocation_residual(strip.state.Y, np.diff(strip.state.s), 1e5, [])
     assert np.max(np.abs(R)) < 1e-12
+
+
+def test_checked_where_its_margin_can_be_small_it_snaps_where_a_check_of_every_step_does(monkeypatch):
+    # The firm category's bvp fold with the stiffest material of the in-fold grid (1e6):
+    # two snaps (measured with a check at every step, before the checks were skipped).
+    import folding_planner.clamped_strip as clamped_strip
+
+    trajectory = plan_trajectory(1.0e5, 1.0, 'bvp')
+    poses = np.column_stack((trajectory.x, trajectory.y, trajectory.theta))
+    checks = []
+
+    def counted(*args, **kwargs):
+        checks.append(1)
+        return stability(*args, **kwargs)
+
+    stability = clamped_strip.stability
+    monkeypatch.setattr(clamped_strip, 'stability', counted)
+
+    def fold(max_unchecked):
+        monkeypatch.setattr(clamped_strip, 'MAX_UNCHECKED', max_unchecked)
+        checks.clear()
+        strip = ClampedStrip(1.0e6, 1.0)
+        states = []
+        for pose in poses:
+            state = strip.step_to(pose)
+            states.append(None if strip.snapping else state.Y.copy())
+        return strip.snaps, states, len(checks)
+
+    skipping = clamped_strip.MAX_UNCHECKED
+    every_snaps, every_states, every_checks = fold(0)
+    snaps, states, count = fold(skipping)
+    assert snaps == every_snaps == 2
+    assert all((a is None) == (b is None) and (a is None or np.array_equal(a, b))
+               for a, b in zip(states, every_states))
+    assert count < 0.8 * every_checks
