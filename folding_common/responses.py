@@ -41,6 +41,11 @@ rmw_fastrtps loses a response the server computed in two ways:
   process. Both the late delivery and giving up are logged.
 - **Linger:** :meth:`ResponseDelivery.close` returns no sooner than ``linger`` seconds
   after the last response it sent, so the service (and its node) outlives it that long.
+  With a drain it first waits for the requests being served (``begin``/``deliver``): a
+  callback hands its response to the executor, which sends it only after the callback
+  returned, and the planner's stop answered its waiting requests so. Measured (make test,
+  idle): one of two answers of a stop was lost, sent after ``close`` had taken the first
+  answer's time as the last one and lingered from there.
 
 rclpy 7.1's executor sends a service callback's response with ``srv.send_response(response,
 header)`` (``Executor._take_service``); :func:`create_delivering_service` points that at a
@@ -163,6 +168,8 @@ class ResponseDelivery:
         self._burst, self._window, self._keep = int(burst), float(window), float(keep)
         self._linger = float(linger)
         self._sent = collections.deque(maxlen=self._burst)
+        self._last_sent = None
+        self._serving = 0
         self._waiting = collections.deque()
         self._again = []
         self._wake = threading.Condition()
@@ -172,9 +179,25 @@ class ResponseDelivery:
                                         daemon=True)
         self._thread.start()
 
-    def deliver(self, send, what):
-        """Send a response (``send()`` writes it); ``what`` names it in the log."""
+    def begin(self):
+        """A request is being served: its response comes to :meth:`deliver` (``served``
+        True), or :meth:`served` says that none will."""
         with self._wake:
+            self._serving += 1
+
+    def served(self):
+        """A request counted by :meth:`begin` ends without a response."""
+        with self._wake:
+            self._serving -= 1
+            self._wake.notify_all()
+
+    def deliver(self, send, what, served=False):
+        """Send a response (``send()`` writes it); ``what`` names it in the log; ``served``:
+        it ends a request counted by :meth:`begin`."""
+        with self._wake:
+            if served:
+                self._serving -= 1
+                self._wake.notify_all()
             response = _Response(send, what, time.monotonic())
             if self._waiting or not self._may_send(response.since):
                 if self._closed:
@@ -197,14 +220,15 @@ class ResponseDelivery:
         docstring, item 3)."""
         with self._wake:
             if drain > 0.0:
-                self._wake.wait_for(lambda: not self._waiting, drain)
+                self._wake.wait_for(lambda: not self._waiting and self._serving <= 0, drain)
             self._closed = True
             left = len(self._waiting) + len(self._again)
-            last_sent = self._sent[-1] if self._sent else None
             self._wake.notify()
         self._thread.join()
         if left:
             self._logger.warning(f'{self.service_name}: {left} response(s) not sent before the stop')
+        with self._wake:
+            last_sent = self._last_sent
         if last_sent is not None:
             time.sleep(max(0.0, last_sent + self._linger - time.monotonic()))
 
@@ -224,7 +248,8 @@ class ResponseDelivery:
             return
         if not timed_out:
             # When the write returned: the pace counts from when a response was out.
-            self._sent.append(time.monotonic())
+            self._last_sent = time.monotonic()
+            self._sent.append(self._last_sent)
             self.counts['sent'] += 1
             if response.attempts > 1:
                 self.counts['sent_again'] += 1
@@ -287,14 +312,23 @@ def create_delivering_service(node, srv_type, srv_name, callback, *,
                               linger=DEFAULT_LINGER):
     """``node.create_service(...)`` whose responses are sent by a :class:`ResponseDelivery`
     (returned as the service's ``delivery``; close it before destroying the node)."""
-    service = node.create_service(srv_type, srv_name, callback, qos_profile=qos_profile,
-                                  callback_group=callback_group)
     delivery = ResponseDelivery(node.get_logger(), node.resolve_service_name(srv_name), burst,
                                 window, keep, linger)
 
+    def serve(request, response):
+        delivery.begin()
+        try:
+            return callback(request, response)
+        except BaseException:
+            delivery.served()  # the executor sends nothing
+            raise
+
+    service = node.create_service(srv_type, srv_name, serve, qos_profile=qos_profile,
+                                  callback_group=callback_group)
+
     def send_response(response, header):
         delivery.deliver(lambda: Service.send_response(service, response, header),
-                         f'request #{header.request_id.sequence_number}')
+                         f'request #{header.request_id.sequence_number}', served=True)
 
     # The executor sends what the callback returned through this attribute.
     service.send_response = send_response

@@ -131,6 +131,29 @@ def test_close_keeps_the_service_linger_seconds_after_the_last_response_it_sent(
     assert closed - sends.sent[0][0] >= 0.5
 
 
+def test_close_with_a_drain_waits_for_a_request_being_served_and_lingers_after_its_response():
+    # The planner's stop: the waiting request's callback has returned "stopped", and the
+    # executor sends its response only after close() began.
+    sends, responses = Sends(), delivery(linger=0.5)
+    responses.begin()
+    late = threading.Timer(0.3, lambda: responses.deliver(sends.send('late'), 'request #1', served=True))
+    late.start()
+    responses.close(drain=CEILING)
+    closed = time.monotonic()
+    late.join()
+    assert [name for _, name in sends.sent] == ['late']
+    assert closed - sends.sent[0][0] >= 0.5
+
+
+def test_a_request_that_ends_without_a_response_does_not_hold_the_close():
+    responses = delivery(linger=CEILING)
+    responses.begin()
+    responses.served()
+    started = time.monotonic()
+    responses.close(drain=CEILING)
+    assert time.monotonic() - started < CEILING
+
+
 def test_close_with_nothing_sent_does_not_linger():
     # A linger of the whole ceiling: a close that waited for it would not return before.
     responses = delivery(linger=CEILING)
