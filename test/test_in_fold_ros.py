@@ -125,10 +125,12 @@ def test_an_estimator_stalled_during_the_lift_fits_no_frame_whose_pose_was_lost(
     assert len(stalls) >= 5, f'{len(stalls)} stalls before the forward phase ended'
     last = estimates[-1]
     # Which part of the forward phase the fitted frames came from, and how late they came:
-    # a failure tells a twin lagging under load from frames fitted at a wrong pose.
+    # a failure tells a twin lagging under load from frames fitted at a wrong pose or
+    # on another category's table.
     print(f'\nstalled {len(stalls)} x 1.2 s: in-fold {last.eta:.4g} [{last.eta_min:.4g}, {last.eta_max:.4g}] '
           f'({100 * (last.eta / 3.0e5 - 1):+.1f} %), {last.frames} frames used, '
-          f'{last.frames_rejected} rejected; table samples {estimates[0].sample}-{last.sample}, '
+          f'{last.frames_rejected} rejected; table of eta_t {last.trajectory_eta_t:.3g}, samples '
+          f'{estimates[0].sample}-{last.sample} (trajectories: {sorted({e.trajectory_eta_t for e in estimates})}), '
           f'largest lag {max(probe.estimate_lags[before:]):.2f} s, residual {1e3 * last.residual:.2f} mm')
     assert last.eta_min <= 3.0e5 <= last.eta_max
     assert last.trajectory_eta_t == FIRM
