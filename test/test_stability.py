@@ -124,3 +124,27 @@ def test_collocation_tensions_are_the_discrete_energy_s_multipliers():
     coarse, fine = imbalance(101), imbalance(201)
     assert fine < 0.01
     assert fine < 0.35 * coarse
+
+
+def test_a_search_whose_block_lost_a_motion_finds_the_same_margin():
+    # A held strip (the firm category's bvp fold of a 3e5 strip, 40 samples in) and the
+    # first block of its search with one motion twice: its Gram matrix is singular, which
+    # stopped a twin's fold with "the leading minor ... is not positive definite".
+    from folding_planner.clamped_strip import ClampedStrip
+    from folding_planner.trajectories import plan_trajectory
+
+    trajectory = plan_trajectory(1.0e5, 1.0, 'bvp')
+    strip = ClampedStrip(3.0e5, 1.0)
+    for k in range(41):
+        state = strip.step_to((trajectory.x[k], trajectory.y[k], trajectory.theta[k]))
+    conditions = se.position_conditions(stability.clamp_conditions(state), state.nodes)
+    p, tension = stability.discrete_twin(state, conditions)
+    parts = (p, tension, conditions, se.metric(state.s))
+    block = stability._start_block(state.s.size, None)
+    doubled = block.copy()
+    doubled[:, 1] = doubled[:, 0]
+    with pytest.raises(np.linalg.LinAlgError):
+        scipy.linalg.eigh(np.eye(2), doubled[:, :2].T @ (parts[3][:, None] * doubled[:, :2]))
+    values, _ = stability._nearest_eigenpairs(state.s, state.eta, parts, stability.SHIFT, block)
+    found, _ = stability._nearest_eigenpairs(state.s, state.eta, parts, stability.SHIFT, doubled)
+    assert found[0] == pytest.approx(values[0], rel=1e-6)

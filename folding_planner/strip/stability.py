@@ -58,6 +58,10 @@ LIMIT_POINT_RESOLUTION = 0.01
 # with both ends held: the segments' lengths fix the distance of the ends): far
 # below the matrix's entries (1 and more), far above round-off of a pivot.
 DEPENDENT_CONSTRAINTS = 1e-10
+# Motions of a block whose Gram eigenvalue is below this fraction of its largest are
+# dependent on the others (``_ritz_pairs``): far above round-off, far below any two
+# distinct motions of the strip.
+RANK_TOLERANCE = 1e-12
 # A state is stable when its margin is above this [1/m].
 MARGIN_FLOOR = 0.0
 # Newton on a collocation state's discrete twin: one implicit step this long [m]
@@ -133,19 +137,40 @@ def _nearest_eigenpairs(s, eta, parts, sigma, start):
                               regularization=DEPENDENT_CONSTRAINTS)
     n2 = G.size
     X = start
-    rhs = np.zeros((lu.layout.size, X.shape[1]))
     previous = math.inf
     for _ in range(MAX_ITERATIONS):
+        rhs = np.zeros((lu.layout.size, X.shape[1]))
         rhs[:n2] = G[:, None] * X
         Y = lu.solve(rhs)[:n2]
         GY = G[:, None] * Y
         A = Y.T @ (G[:, None] * X) + sigma * (Y.T @ GY)
-        values, vectors = eigh(0.5 * (A + A.T), Y.T @ GY)
+        values, vectors = _ritz_pairs(0.5 * (A + A.T), Y.T @ GY)
         X = Y @ vectors
         if abs(values[0] - previous) <= EIGEN_TOL * max(1.0, abs(values[0])):
             break
         previous = values[0]
     return values, X
+
+
+def _ritz_pairs(A, M):
+    """The eigenpairs of the projected pencil ``(A, M)``, ``M = Y^T G Y`` the block's Gram
+    matrix. A block whose motions became dependent (two of them converged onto one,
+    or a previous mode in the span of the sines) has a singular ``M``, and the
+    generalised ``eigh`` fails (measured once, a twin's fold under CI-style load:
+    "the leading minor of order 3 of B is not positive definite"). Rayleigh-Ritz then
+    runs on the motions the block still spans, ``Z = Y T`` with ``T^T M T = I``: the
+    values stay upper bounds of the smallest eigenvalues, the block one motion fewer."""
+    try:
+        return eigh(A, M)
+    except LinAlgError:
+        w, V = np.linalg.eigh(0.5 * (M + M.T))
+        keep = w > RANK_TOLERANCE * max(w.max(), 0.0)
+        if not np.any(keep):
+            raise SolverError('stability: the subspace iteration lost every motion',
+                              state='stability') from None
+        T = V[:, keep] / np.sqrt(w[keep])
+        values, vectors = eigh(T.T @ A @ T)
+        return values, T @ vectors
 
 
 def _start_block(nodes, previous):
