@@ -345,6 +345,8 @@ class FakeHardwareNode(Node):
             return  # the node is stopping
         except FoldingCellError as reason:
             outcome.message = f'the twin could not fold: {reason}'
+        except Exception as reason:  # a numerical library's failure: the fold still ends with an outcome
+            outcome.message = f'the twin could not fold: {type(reason).__name__}: {reason}'
         else:
             outcome.valid = twin.touched
             outcome.displacement = twin.displacement
