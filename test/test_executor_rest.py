@@ -65,11 +65,15 @@ def test_a_fold_starts_from_a_posture_measured_after_it_began_not_from_an_older_
     moved[list(node.cell.joint_names).index(MOVED_JOINT)] += SWING
     node.on_joint_state(joint_state(node, before, now(node) - SWING))
 
+    answered = threading.Event()
+
     def deliver_the_later_states():
+        # Until the wait has answered, as a controller publishes: a fixed 0.2 s of states
+        # ended before a wait held up on a loaded machine (fresh clone beside a busy core)
+        # had sent its stop, and every state then predated the stop.
         time.sleep(5 * STATE_PERIOD)
         node.on_joint_state(joint_state(node, moved, now(node), moving=1.0))
-        for _ in range(20):
-            time.sleep(STATE_PERIOD)
+        while not answered.wait(STATE_PERIOD):
             node.on_joint_state(joint_state(node, moved, now(node)))
 
     later = threading.Thread(target=deliver_the_later_states)
@@ -77,6 +81,7 @@ def test_a_fold_starts_from_a_posture_measured_after_it_began_not_from_an_older_
     try:
         q = wait_for_rest(node)
     finally:
+        answered.set()
         later.join()
     np.testing.assert_allclose(q, moved, atol=1e-12)
 
