@@ -154,7 +154,7 @@ class LiveTwin:
             if holding and not lost:
                 stamps, poses = zip(*path)
                 lost = not self.follow(poses, lambda k: self.show(placement, stamps[k], poses[k]))
-            if not lost:
+            if not lost and not self._placed:
                 self.show(placement, *newest)
 
     def show(self, placement, stamp, pose):
@@ -171,10 +171,15 @@ class LiveTwin:
     def follow(self, poses, show=None):
         """Step the held strip along ``poses`` (``path_steps``); False when it is lost.
         ``show(k)``, when given, is called after a step to ``poses[k]`` that ends a
-        camera period since the last call (a thread catching up still sends frames)."""
+        camera period since the last call (a thread catching up still sends frames).
+        A placement that comes meanwhile ends the walk: no frame of the last strip
+        goes out after the next one is placed."""
         frame = time.monotonic() + self.period
         steps = path_steps(self.strip.pose, poses, STEP * self.strip.length, self.strip.distance)
         for k in steps:
+            if self._placed:
+                # a new strip: the rest of the last one's path is nobody's
+                return True
             try:
                 self.strip.step_to(poses[k])
             except FoldingCellError as reason:

@@ -67,6 +67,7 @@ class InFoldSession:
         self.fit = None
         self.tables = {}
         self.frames_rejected = 0
+        self.placed_at = None
 
     def add_tables(self, length, tables):
         """The tables of the categories' trajectories for strips of ``length``."""
@@ -75,9 +76,16 @@ class InFoldSession:
             if self.placement is not None and round(self.placement.length, 6) == round(length, 6):
                 self.fit = InFoldFit(tables, **self.fit_options)
 
-    def place(self, placement):
-        """A new fold's strip: the estimate starts afresh."""
+    def place(self, placement, stamp=None):
+        """A new fold's strip, placed at ``stamp`` [s] (its arrival; None: not known): the
+        estimate starts afresh, and frames stamped before it are not of this fold. A twin
+        that lags on a loaded machine still sends the last fold's frames after the next
+        placement. A stalled-estimator test beside a busy core ended at +27 % and +73 %
+        with the truth outside the range; in the second its frames came up to 6.3 s late,
+        the fold's own had reached only sample 58 of the forward phase, and the estimates
+        were fitted on two category tables."""
         with self.lock:
+            self.placed_at = stamp
             self.placement = placement
             placement_config = self.config['placement']
             self.arm = assign_grasps(placement, self.cell, placement_config['two_arm_width'],
@@ -130,6 +138,9 @@ class InFoldSession:
             raise FrameRejected('no strip placement yet (/folding_executor/strip)')
         if self.fit is None:
             raise FrameRejected(f'the in-fold tables for a {self.placement.length:g} m strip are not ready')
+        if self.placed_at is not None and stamp < self.placed_at:
+            raise FrameRejected(f'stamped {self.placed_at - stamp:.2f} s before the strip was placed: '
+                                "of the fold before (a camera's late frame)")
         q = self.joints_at(stamp)
         grasp = grasp_poses_of(self.cell, q, self.data)[self.arm]
         pose = np.array(fold_plane_pose(self.cell.world_from_table, self.placement, grasp))

@@ -212,7 +212,7 @@ class EstimatorNode(Node):
     def on_placement(self, msg):
         placement = StripPlacement(msg.x, msg.y, msg.yaw, msg.length, msg.width)
         try:
-            self.in_fold.place(placement)
+            self.in_fold.place(placement, self.get_clock().now().nanoseconds * 1e-9)
         except FoldingCellError as reason:
             self.get_logger().warning(f'strip placement ignored: {reason}')
             return

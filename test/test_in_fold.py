@@ -191,3 +191,24 @@ def test_a_frame_between_joint_states_further_apart_than_the_gap_is_not_used():
     np.testing.assert_allclose(session.joints_at(0.5), 0.5 * q)
     with pytest.raises(FrameRejected, match='480 ms apart'):
         session.joints_at(0.3)
+
+
+def test_a_frame_stamped_before_the_strips_placement_is_not_of_its_fold(table):
+    """in_fold_session.place: a lagging twin's last frames of the fold before, arriving after
+    the next placement, took a fold's estimate to +27 % and +73 % over DDS under load."""
+    from folding_cli.fold_client import default_placement
+    from folding_workcell.cell import load_checked_cell
+    from folding_workcell.categories import load_default_categories
+    from folding_workcell.placement import StripPlacement
+    from material_estimator.in_fold_session import InFoldSession
+
+    config, cell = load_checked_cell(None)
+    session = InFoldSession(cell, config, load_default_categories(), dict(
+        noise=0.001, systematic=0.01, pose_tolerance=0.001, outlier_distance=0.02), plane_tolerance=0.3,
+        joint_state_gap=0.025)
+    session.add_tables(table.length, [table])
+    session.place(StripPlacement(**{**default_placement(), 'length': table.length}), stamp=100.0)
+    session.joint_state(99.0, cell.home)
+    with pytest.raises(FrameRejected, match='before the strip was placed'):
+        session.frame(99.0, np.zeros((3, 3)))
+    assert session.frames_rejected == 1
