@@ -137,9 +137,11 @@ def _nearest_eigenpairs(s, eta, parts, sigma, start):
                               regularization=DEPENDENT_CONSTRAINTS)
     n2 = G.size
     X = start
+    rhs = np.zeros((lu.layout.size, X.shape[1]))
     previous = math.inf
     for _ in range(MAX_ITERATIONS):
-        rhs = np.zeros((lu.layout.size, X.shape[1]))
+        if rhs.shape[1] != X.shape[1]:
+            rhs = np.zeros((lu.layout.size, X.shape[1]))  # the block lost a motion (_ritz_pairs)
         rhs[:n2] = G[:, None] * X
         Y = lu.solve(rhs)[:n2]
         GY = G[:, None] * Y
