@@ -37,6 +37,15 @@ executor's threads and a process pool's manager thread, so ``destroy_node`` must
 end the work they wait for rather than wait for it (``folding_planner.node``:
 its running plans).
 
+A node that has not ended by the time a SIGTERM follows the stop is stuck
+somewhere, and where is what its starter needs to know: from the first stop
+signal on, SIGTERM writes every thread's stack to stderr (``faulthandler``, from
+the signal itself, so also when the main thread waits in C code holding the
+interpreter's lock, as the planner's deadlocked exit above did) before the
+handlers it had run as before. ``CellProcesses.stop`` sends SIGTERM only to a
+node still running 10 s after SIGINT; in a fresh-clone run beside a busy core an
+executor needed SIGKILL after six clean folds and left no clue.
+
 Memory: glibc's malloc keeps what a fold frees for the next one, but two of its
 defaults let that free space grow instead of being reused. Each thread that
 allocates gets an arena of its own (up to 8 per core), and a fold runs in
@@ -64,6 +73,7 @@ soak``, 40, 40 and 100 folds), by 1.6 MiB with two (40 folds).
 """
 
 import ctypes
+import faulthandler
 import os
 import signal
 import sys
@@ -114,6 +124,8 @@ class StopSignals:
     def __call__(self, signum, frame):
         if self.requested is None:
             self.requested = signal.Signals(signum).name
+            # chained: rclpy's handler (and this one) still run after the stacks
+            faulthandler.register(signal.SIGTERM, all_threads=True, chain=True)
         if self.raising:
             raise KeyboardInterrupt(self.requested)
 

@@ -125,3 +125,48 @@ def test_a_node_spun_in_its_thread_fails_ends_or_stops_as_the_main_thread_would(
         assert 'a failure of its own' in done.stderr, done.stderr
     else:
         assert 'Traceback' not in done.stderr, done.stderr
+
+
+# A node whose stop never ends (its destroy_node waits for nothing that comes).
+NODE_STUCK_IN_ITS_STOP = '''
+import sys, threading
+from folding_common.node_runner import run_node
+from rclpy.node import Node
+
+class Stuck(Node):
+    def __init__(self):
+        super().__init__('stuck')
+        self.create_timer(0.01, self.tick)
+
+    def tick(self):
+        print('spinning', flush=True)
+
+    def destroy_node(self):
+        print('stopping', flush=True)
+        threading.Event().wait()
+
+sys.exit(run_node(Stuck, 'stuck', (), argv=['stuck']))
+'''
+
+
+def _line(process, wanted):
+    """Read ``process``'s stdout up to the line ``wanted``; False at its end."""
+    return any(line.strip() == wanted for line in process.stdout)
+
+
+def test_a_node_stuck_in_its_stop_shows_its_threads_stacks_on_the_sigterm_after_sigint():
+    # CellProcesses.stop sends SIGTERM only to a node that SIGINT did not end; such a
+    # node once needed SIGKILL and said nothing of where it hung (node_runner docstring).
+    process = subprocess.Popen([sys.executable, '-c', NODE_STUCK_IN_ITS_STOP], text=True,
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    try:
+        assert _line(process, 'spinning'), process.stderr.read()
+        process.send_signal(signal.SIGINT)
+        assert _line(process, 'stopping'), process.stderr.read()
+        process.send_signal(signal.SIGTERM)
+        with pytest.raises(subprocess.TimeoutExpired):
+            process.wait(2.0)  # the stacks are shown; what SIGTERM did before is unchanged
+    finally:
+        process.kill()
+        stderr = process.communicate(timeout=60)[1]
+    assert 'most recent call first' in stderr and 'in destroy_node' in stderr, stderr
