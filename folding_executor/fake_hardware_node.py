@@ -98,6 +98,7 @@ from folding_workcell.cell import JointLimits
 from folding_interfaces.msg import ControllerStatus, FoldOutcome
 from folding_interfaces.msg import StripPlacement as StripPlacementMsg
 from folding_planner.library import start_workers, stop_workers
+from folding_planner.strip.hysteresis import FRICTION_MAX
 
 NODE_NAME = 'fake_hardware'
 
@@ -113,7 +114,7 @@ PARAMETERS = (
     ParamSpec('friction_curvature', 0.0,
               "the twin strip's internal friction, the friction curvature kappa_f = M0 / B of its "
               'bending law [1/m] (planner README; Table 1 fabrics 5-54); 0: the ideal elastic strip',
-              min=0.0, max=200.0),
+              min=0.0, max=FRICTION_MAX),
     ParamSpec('strip_length', 1.0, "the twin strip's length [m]", min=0.1, max=2.0),
     ParamSpec('twin_samples', 400, 'poses of the executed grasp path the twin is folded along',
               min=20, max=5000),

@@ -47,7 +47,7 @@ from folding_planner.strip import incremental, model
 from folding_planner.strip import strip_energy as se
 from folding_planner.strip.continuation import LimitPointError, follow
 from folding_planner.strip.folded_state import grasp_conditions, lifting_conditions
-from folding_planner.strip.hysteresis import BendingFriction, friction_moment
+from folding_planner.strip.hysteresis import BendingFriction, friction_moment, validate_friction
 from folding_planner.strip.fronts import Y_TOUCH, blend, touch_point
 from folding_planner.strip.stability import (BranchPoint, clamp_conditions, locate_loss_of_stability, of_fall,
                                        stability)
@@ -394,9 +394,10 @@ def simulate_fold(trajectory, eta_m, friction=0.0):
     (H1) (``strip.hysteresis``); 0 is the ideal elastic strip."""
     eta = model.validate_eta(eta_m, 'eta_m')
     length = model.validate_length(getattr(trajectory, 'length', float('nan')))
+    friction = validate_friction(friction)
     poses = _poses(trajectory)
     if friction:
-        return _simulate_with_friction(poses, eta, length, float(friction))
+        return _simulate_with_friction(poses, eta, length, friction)
     mesh = fold_mesh(length, eta)
     t_end = float(poses[0].size - 1)
 

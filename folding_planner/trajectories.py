@@ -66,6 +66,7 @@ from folding_planner.strip import model
 from folding_planner.strip.continuation import ContinuationStep, follow
 from folding_planner.strip.folded_state import fold_from_flat, folded_conditions, lifting_conditions
 from folding_planner.strip.fronts import Y_TOUCH, blend, touch_point
+from folding_planner.strip.hysteresis import validate_friction
 from folding_planner.strip.stability import along
 from folding_planner.strip.state_solver import (PointCondition, at_end, at_start, flat_state, fold_mesh,
                                                 solve_state)
@@ -123,6 +124,9 @@ class FoldTrajectory:
     stability_margin: list = field(default_factory=list)
     stable: list = field(default_factory=list)
     snaps: list = field(default_factory=list)
+    # The friction curvature kappa_f [1/m] of the bending law (H1) eta_t's strip was
+    # folded with in the design's touch shot (``bvp``; 0: the ideal elastic strip).
+    friction: float = 0.0
 
     def __len__(self):
         return len(self.x)
@@ -496,7 +500,7 @@ def poses_only(trajectory):
     return replace(trajectory, states=[], state_phases=[])
 
 
-def stable_bvp_trajectory(eta_t, length, samples, executor=None, stability=False):
+def stable_bvp_trajectory(eta_t, length, samples, executor=None, stability=False, friction=0.0):
     """``(trajectory, simulation)``: the ``bvp`` trajectory (README "Trajectories with a
     stability margin") and its own material's simulation along it.
 
@@ -515,6 +519,13 @@ def stable_bvp_trajectory(eta_t, length, samples, executor=None, stability=False
     discarded). Without it everything runs here, the stability (with ``stability``)
     of the chosen shot alone. With ``stability`` the trajectory carries its states'
     stability and its own material's snaps (``plan_trajectory``).
+
+    ``friction`` (kappa_f [1/m], ``strip.hysteresis``): the shots fold eta_t's strip
+    with that friction (``simulate_fold(..., friction)``), so the edge of a fabric
+    of (eta_t, kappa_f) lands on the fixed edge; the design states stay the elastic
+    equilibria of ``design_eta`` (a trajectory is poses: the construction only
+    places them, and the frictional strip, whose states depend on its way, is
+    what follows them).
     """
     eta_design = design_eta(eta_t, 'bvp')
     pool = _AtOnce if executor is None else executor
@@ -526,7 +537,8 @@ def stable_bvp_trajectory(eta_t, length, samples, executor=None, stability=False
         trajectory = _trajectory(eta_t, length, 'bvp', samples, states, labels, eta_design)
         checked = (pool.submit(state_stability, trajectory)
                    if stability and executor is not None else None)
-        result = pool.submit(simulate_fold, poses_only(trajectory), eta_t).result()
+        trajectory.friction = friction
+        result = pool.submit(simulate_fold, poses_only(trajectory), eta_t, friction).result()
         shots.append((offset, result.displacement, trajectory, result, checked))
         if abs(result.displacement) <= TOUCH_TOLERANCE * length:
             break
@@ -548,7 +560,8 @@ def stable_bvp_trajectory(eta_t, length, samples, executor=None, stability=False
     return trajectory, result
 
 
-def plan_trajectory(eta_t, length=1.0, method='bvp', samples=None, stability=True, executor=None):
+def plan_trajectory(eta_t, length=1.0, method='bvp', samples=None, stability=True, executor=None,
+                    friction=0.0):
     """The folding trajectory for a material ``eta_t`` [1/m^3] and strip ``length`` [m].
 
     ``method`` is ``bvp`` (material-aware, with a stability margin:
@@ -560,17 +573,22 @@ def plan_trajectory(eta_t, length=1.0, method='bvp', samples=None, stability=Tru
     snaps of eta_t's own strip following it (``own_material_snaps``; ``bvp`` has
     that simulation from its design). ``executor``, a pool of two processes, runs a
     ``bvp`` trajectory's jobs there, its stability beside its own material's
-    simulation (``stable_bvp_trajectory``; the same trajectory).
+    simulation (``stable_bvp_trajectory``; the same trajectory). ``friction``
+    (kappa_f [1/m], ``bvp`` only) designs it for eta_t's strip with that friction.
     """
     eta_t = model.validate_eta(eta_t, 'eta_t')
     length = model.validate_length(length)
     if method not in METHODS:
         raise InvalidInputError(f'method must be one of {", ".join(METHODS)}, got {method!r}')
+    friction = validate_friction(friction)
+    if friction and method != 'bvp':
+        raise InvalidInputError(f'friction shapes the bvp design only (its touch shot); {method} '
+                                f'is the same for every friction')
     samples = DEFAULT_SAMPLES if samples is None else int(samples)
     if samples < 10:
         raise InvalidInputError(f'samples must be at least 10, got {samples}')
     if method == 'bvp':
-        return stable_bvp_trajectory(eta_t, length, samples, executor, stability)[0]
+        return stable_bvp_trajectory(eta_t, length, samples, executor, stability, friction)[0]
     if method == 'bvp-paper':
         states, labels = bvp_trajectory_states(eta_t, length)
         trajectory = _trajectory(eta_t, length, method, samples, states, labels, eta_t)

@@ -144,20 +144,26 @@ def design_categories(eta_min, eta_max, max_displacement, length=1.0, method='bv
 
 
 def check_categories(design, method='bvp', per_decade=20, pliable_error=PLIABLE_ERROR,
-                     progress=None):
+                     progress=None, friction=0.0, design_friction=0.0):
     """Every category of a :class:`CategorySet` folded as designed: its trajectory (for its
     eta_t, ``method``) simulated for the materials of its range on the grid and up to
     ``pliable_error`` times its eta_t. Returns the :class:`CheckedMaterial` list
-    (``accepted`` True: no bound is asked of a check)."""
+    (``accepted`` True: no bound is asked of a check).
+
+    ``friction`` (kappa_f [1/m], ``folding_planner.strip.hysteresis``): the materials are
+    fabrics with that internal friction, each eta their own (the eta a fold needs, not an
+    elastic reading of h_m); ``design_friction``: the categories' ``bvp`` trajectories
+    designed for eta_t with that friction (``plan_trajectory(..., friction=)``)."""
     checked = []
     for category in design.categories:
-        trajectory = plan_trajectory(category.eta_t, design.length, method, stability=False)
+        trajectory = plan_trajectory(category.eta_t, design.length, method, stability=False,
+                                     friction=design_friction)
         materials = list(material_grid(category.eta_t,
                                        min(pliable_error * category.eta_t, model.ETA_MAX),
                                        per_decade)[:-1])
         materials += list(material_grid(category.eta_min, category.eta_max, per_decade))
         for eta_m in materials:
-            result = simulate_fold(trajectory, float(eta_m))
+            result = simulate_fold(trajectory, float(eta_m), friction)
             checked.append(CheckedMaterial(float(eta_m), category.eta_t,
                                            float(result.displacement), True, len(result.snaps)))
             if progress is not None:

@@ -9,13 +9,13 @@ import pytest
 from folding_planner import simulation
 from folding_planner.simulation import simulate_fold
 from folding_planner.strip import incremental, model
-from folding_common.errors import SolverError
+from folding_common.errors import InvalidInputError, SolverError
 from folding_planner.strip.folded_state import (HM_TOLERANCE, eta_with_friction, folded_height,
                                                 frictional_folded_height, invert_height)
 from folding_planner.strip import strip_energy as se
-from folding_planner.strip.hysteresis import BendingFriction, friction_curvature, kes_eta
+from folding_planner.strip.hysteresis import FRICTION_MAX, BendingFriction, friction_curvature, kes_eta
 from folding_planner.strip.state_solver import at_end, at_start, uniform_mesh
-from folding_planner.trajectories import plan_trajectory
+from folding_planner.trajectories import DEFAULT_SAMPLES, TOUCH_TOLERANCE, plan_trajectory, stable_bvp_trajectory
 
 # Kumari & Khurana 2016, Table 5, denim sample A (fabrics_kes.yaml): B 0.172 gf cm^2/cm,
 # 2HB 0.139 gf cm/cm, W 24.6 mg/cm^2.
@@ -172,6 +172,36 @@ def test_denim_with_its_published_friction_folds_without_the_skip(paper_trajecto
     assert result.snaps == []
     assert -7e-3 < result.displacement < -1e-3
     assert math.isnan(result.stability_margin[0])
+
+
+@pytest.mark.parametrize('friction', [math.nan, -1.0, 2.0 * FRICTION_MAX])
+def test_a_friction_outside_its_range_is_refused_naming_the_range(paper_trajectory, friction):
+    with pytest.raises(InvalidInputError, match=rf'\[0, {FRICTION_MAX:g}\] 1/m'):
+        simulate_fold(paper_trajectory, 7.7e4, friction=friction)
+    with pytest.raises(InvalidInputError, match=rf'\[0, {FRICTION_MAX:g}\] 1/m'):
+        plan_trajectory(1e5, 1.0, 'bvp', friction=friction)
+
+
+def test_friction_shapes_the_bvp_design_alone():
+    # bvp-paper is eta_t's own equilibria, linear and circular no material's
+    for method in ('bvp-paper', 'linear', 'circular'):
+        with pytest.raises(InvalidInputError, match='bvp design only'):
+            plan_trajectory(1e5, 1.0, method, friction=10.0)
+
+
+def test_a_bvp_trajectory_designed_with_friction_lands_its_fabric_on_the_fixed_edge():
+    """Issue 23, item 6: the bvp design's touch shot folds eta_t's strip with its
+    friction. Denim with its published friction (Kumari & Khurana 2016) and the eta
+    its h_m gives with it (1.08e5, planner README "Eta with friction"): friction holds
+    the loop open, and the elastic design's poses do not bring it within the
+    shooting's tolerance; the design with its friction does."""
+    eta, kappa_f = 1.076e5, friction_curvature(DENIM_B, DENIM_2HB)
+    designed, fold = stable_bvp_trajectory(eta, 1.0, DEFAULT_SAMPLES, friction=kappa_f)
+    assert designed.friction == kappa_f
+    assert abs(fold.displacement) <= TOUCH_TOLERANCE * designed.length
+    elastic = plan_trajectory(eta, 1.0, 'bvp', stability=False)
+    assert elastic.friction == 0.0
+    assert abs(simulate_fold(elastic, eta, kappa_f).displacement) > TOUCH_TOLERANCE * elastic.length
 
 
 def _lift_off(state):

@@ -21,8 +21,11 @@ def run(args):
         if args.check:
             design = load_categories(args.check)
             checked = check_categories(design, args.method, args.per_decade, args.pliable_error,
-                                       progress)
+                                       progress, args.friction, args.design_friction)
         else:
+            if args.friction or args.design_friction:
+                raise InvalidInputError('--friction and --design-friction check categories '
+                                        '(--check FILE); the design is elastic')
             if None in (args.eta_min, args.eta_max, args.max_displacement):
                 raise InvalidInputError('--eta-min, --eta-max and --max-displacement are needed '
                                         'to design (or --check FILE)')
@@ -53,12 +56,17 @@ def run(args):
             'count': len(design.categories), 'categories': categories,
             'worst_displacement': max((abs(c.displacement) for c in checked if c.accepted),
                                       default=0.0),
-            'simulations': len(checked)}
+            'simulations': len(checked), 'friction': args.friction,
+            'design_friction': args.design_friction}
 
 
 def _human(result):
     where = f'checked in {result["checked"]}' if result['checked'] else f'written to {result["output"]}'
-    lines = [f'{result["count"]} categories ({result["simulations"]} simulated folds), {where}:']
+    friction = ''
+    if result['friction'] or result['design_friction']:
+        friction = (f'; fabrics with kappa_f {result["friction"]:g} 1/m, trajectories designed '
+                    f'with {result["design_friction"]:g} 1/m')
+    lines = [f'{result["count"]} categories ({result["simulations"]} simulated folds), {where}{friction}:']
     for c in result['categories']:
         free = ('its own material snaps' if c['snap_free_margin'] is None
                 else f'snap-free up to {c["snap_free_margin"]:.2f} eta_t')
@@ -88,6 +96,12 @@ def register(subparsers, common):
     parser.add_argument('--pliable-error', type=float, default=1.1,
                         help='estimates may be this factor too stiff: materials up to it times '
                              'eta_t must fold within D too (default 1.1)')
+    parser.add_argument('--friction', type=float, default=0.0, metavar='KAPPA_F',
+                        help='with --check: the materials are fabrics with this internal friction, '
+                             'the friction curvature [1/m] (Table 1\'s kinds 18-53; default 0)')
+    parser.add_argument('--design-friction', type=float, default=0.0, metavar='KAPPA_F',
+                        help='with --check: each category\'s bvp trajectory designed for its eta_t '
+                             'with this friction [1/m] (default 0, the elastic design)')
     parser.add_argument('--output', default='categories-designed.yaml',
                         help='category YAML to write (the estimator accepts it)')
     parser.set_defaults(func=run, human=_human)

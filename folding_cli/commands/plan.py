@@ -6,7 +6,8 @@ def run(args):
 
     from folding_planner.trajectories import plan_trajectory
 
-    trajectory = plan_trajectory(args.eta_t, args.length, args.method, args.samples)
+    trajectory = plan_trajectory(args.eta_t, args.length, args.method, args.samples,
+                                 friction=args.friction)
     result = asdict(trajectory)
     result.pop('states')
     result.pop('state_phases')
@@ -20,7 +21,9 @@ def _human(result):
              f'l = {result["length"]:g} m: {len(phases)} samples ({counts}); ends at '
              f'x = {result["x"][-1]:.4f} m, y = {result["y"][-1]:.4f} m, theta = {result["theta"][-1]:.3f} rad']
     if result.get('eta_design') is not None:
-        lines.append(f'made of the states of eta = {result["eta_design"]:g} 1/m^3')
+        lines.append(f'made of the states of eta = {result["eta_design"]:g} 1/m^3'
+                     + (f', its touch shot folding eta_t with internal friction kappa_f = '
+                        f'{result["friction"]:g} 1/m' if result.get('friction') else ''))
     stable = result.get('stable') or []
     if stable:
         lines.append(f'{stable.count(False)} of {len(stable)} samples with unstable states; '
@@ -41,4 +44,7 @@ def register(subparsers, common):
     parser.add_argument('--method', choices=METHODS, default='bvp',
                         help='bvp (with a stability margin), bvp-paper (the paper\'s), linear, circular')
     parser.add_argument('--samples', type=int, default=None, help='number of poses (default 400)')
+    parser.add_argument('--friction', type=float, default=0.0, metavar='KAPPA_F',
+                        help='bvp: design for a fabric of eta_t with this internal friction, the '
+                             'friction curvature [1/m] (default 0, the ideal elastic strip)')
     parser.set_defaults(func=run, human=_human)

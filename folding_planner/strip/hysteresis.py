@@ -58,6 +58,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from folding_planner.strip.model import validate_in_range
+
 # The stick spring of a node over its elastic bending stiffness, K_i eta hbar_i. A
 # reversal sticks until the curvature has moved by kappa_f / STICK_STIFFNESS (Grosberg's
 # law is the limit of an infinite one): d moved by 0.08 mm from 20 to 40 (Table 1's
@@ -68,6 +70,17 @@ STICK_STIFFNESS = 20.0
 # far above the round-off of the return map (1e-16), far below any step's turn.
 SLIP_EDGE = 1e-9
 # 1 gf [N]: KES-FB2 reports B in gf cm^2 / cm and 2HB in gf cm / cm.
+# [1/m] The largest friction curvature accepted: Table 1's kinds have 18-73 per m
+# (fabrics_kes.yaml); four times the stiffest is past any woven fabric, and a fold
+# with it is held by friction alone.
+FRICTION_MAX = 200.0
+
+
+def validate_friction(kappa_f, name='friction'):
+    """``kappa_f`` [1/m] as float, or ``InvalidInputError`` naming ``[0, FRICTION_MAX]``."""
+    return validate_in_range(kappa_f, name, 0.0, FRICTION_MAX, '1/m')
+
+
 GRAM_FORCE = 9.80665e-3
 STANDARD_GRAVITY = 9.80665
 
