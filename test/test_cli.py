@@ -50,3 +50,14 @@ def test_estimate_refuses_a_reading_the_model_cannot_produce_naming_the_range():
     result = run('estimate', '--cantilever', '--overhang', '0.1', '--angle', '89')
     assert result.returncode != 0
     assert 'eta in [1e+03, 1e+06]' in result.stderr and 'Traceback' not in result.stderr
+
+
+@pytest.mark.parametrize('args, message', [
+    (('plan', '--eta-t', '1e5', '--method', 'linear', '--friction', '10'), 'bvp design only'),
+    (('plan', '--eta-t', '1e5', '--friction', 'nan'), 'outside the valid range [0, 200] 1/m'),
+    (('categories', '--eta-min', '5e4', '--eta-max', '5e5', '--max-displacement', '0.003',
+      '--friction', '20'), '--friction and --design-friction check categories')])
+def test_friction_where_it_does_not_apply_is_refused_before_any_work(args, message):
+    result = run(*args)
+    assert result.returncode != 0 and message in result.stderr, result.stderr
+    assert 'Traceback' not in result.stderr
