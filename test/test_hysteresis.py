@@ -14,7 +14,7 @@ from folding_planner.strip.folded_state import (HM_TOLERANCE, eta_with_friction,
                                                 frictional_folded_height, invert_height)
 from folding_planner.strip import strip_energy as se
 from folding_planner.strip.hysteresis import FRICTION_MAX, BendingFriction, friction_curvature, kes_eta
-from folding_planner.strip.state_solver import at_end, at_start, uniform_mesh
+from folding_planner.strip.state_solver import at_start, uniform_mesh
 from folding_planner.trajectories import DEFAULT_SAMPLES, TOUCH_TOLERANCE, plan_trajectory, stable_bvp_trajectory
 
 # Kumari & Khurana 2016, Table 5, denim sample A (fabrics_kes.yaml): B 0.172 gf cm^2/cm,
