@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from folding_common.errors import InvalidInputError
 from folding_common.paths import built_once, cache_dir
 from folding_planner.simulation import Snap
 from folding_planner.strip.model import MODEL_VERSION
@@ -64,6 +65,10 @@ class TrajectoryLibrary:
                               snaps=[Snap(**snap) for snap in meta.get('snaps', [])])
 
     def store(self, trajectory):
+        if trajectory.friction:
+            # keyed by eta_t, length and method: a fabric's design would stand in for the elastic one
+            raise InvalidInputError('the trajectory library keeps elastic designs only, not one '
+                                    f'designed with friction {trajectory.friction:g} 1/m')
         path = self._path(trajectory.eta_t, trajectory.length, trajectory.method)
         from dataclasses import asdict
 

@@ -535,9 +535,9 @@ def stable_bvp_trajectory(eta_t, length, samples, executor=None, stability=False
         states, labels, pin, start = pool.submit(design_build, eta_design, length, offset, start,
                                                  pin).result()
         trajectory = _trajectory(eta_t, length, 'bvp', samples, states, labels, eta_design)
+        trajectory.friction = friction
         checked = (pool.submit(state_stability, trajectory)
                    if stability and executor is not None else None)
-        trajectory.friction = friction
         result = pool.submit(simulate_fold, poses_only(trajectory), eta_t, friction).result()
         shots.append((offset, result.displacement, trajectory, result, checked))
         if abs(result.displacement) <= TOUCH_TOLERANCE * length:

@@ -6,8 +6,12 @@ import subprocess
 import sys
 import time
 
-import numpy as np
+import dataclasses
 
+import numpy as np
+import pytest
+
+from folding_common.errors import InvalidInputError
 from folding_common.paths import building
 from folding_cli.soak import children
 from folding_planner.library import TrajectoryLibrary, library_key, start_workers, stop_workers
@@ -24,6 +28,15 @@ def test_a_stored_trajectory_comes_back_identical(tmp_path):
     assert again.phase == list(planned.phase)
     assert (again.eta_t, again.length, again.method, again.model_version) == \
         (planned.eta_t, planned.length, planned.method, planned.model_version)
+
+
+def test_a_design_with_friction_is_not_stored_under_the_elastic_key(tmp_path):
+    # the key has no friction: stored, a fabric's bvp would come back as the elastic one
+    library = TrajectoryLibrary(str(tmp_path))
+    planned, _ = library.plan(1e5, 1.0, 'circular')
+    with pytest.raises(InvalidInputError, match='elastic designs only'):
+        library.store(dataclasses.replace(planned, friction=40.4))
+    assert library.load(1e5, 1.0, 'circular').friction == 0.0
 
 
 def test_key_separates_every_input():
