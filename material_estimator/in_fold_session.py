@@ -29,11 +29,13 @@ camera's noise (test_in_fold_ros).
 """
 
 import collections
+import math
 import threading
 
 import numpy as np
 
 from folding_common.errors import InvalidInputError
+from folding_planner.strip.model import Y_REST
 from folding_workcell.cell import grasp_poses_of
 from folding_workcell.placement import assign_grasps
 from folding_workcell.strip_camera import world_to_profile
@@ -44,6 +46,11 @@ from material_estimator.in_fold_fit import FrameRejected, InFoldFit
 # estimator holds while busy (camera_queue_depth, 100: 5 s of the camera's 20 Hz),
 # so a frame that waited in that queue still finds its pose.
 JOINT_STATE_BUFFER = 5.0
+# [m] How close the gripper comes to the placed strip's edge (fold plane: x = 0 at the
+# table, theta = pi) for the fold to have begun: the fake hardware's grasp_tolerance
+# default. The executor's fold path starts at the edge itself; the angle is held to
+# this over the timing's rotation_length, as the fake hardware holds it.
+EDGE_TOLERANCE = 2e-3
 
 
 class InFoldSession:
@@ -68,6 +75,9 @@ class InFoldSession:
         self.tables = {}
         self.frames_rejected = 0
         self.placed_at = None
+        # stamp of the first joint state after the placement with the gripper at the strip's edge
+        self.held_from = None
+        self.angle_tolerance = EDGE_TOLERANCE / config['timing']['rotation_length']
 
     def add_tables(self, length, tables):
         """The tables of the categories' trajectories for strips of ``length``."""
@@ -86,6 +96,7 @@ class InFoldSession:
         were fitted on two category tables."""
         with self.lock:
             self.placed_at = stamp
+            self.held_from = None
             self.placement = placement
             placement_config = self.config['placement']
             self.arm = assign_grasps(placement, self.cell, placement_config['two_arm_width'],
@@ -95,10 +106,32 @@ class InFoldSession:
             self.frames_rejected = 0
 
     def joint_state(self, stamp, q):
+        """One joint state (oldest first); until the placed strip is held, whether this one
+        holds its edge (:meth:`holds_edge`)."""
         with self.lock:
-            self.states.append((stamp, np.asarray(q, dtype=float)))
+            q = np.asarray(q, dtype=float)
+            self.states.append((stamp, q))
             while self.states and self.states[0][0] < stamp - JOINT_STATE_BUFFER:
                 self.states.popleft()
+            if (self.held_from is None and self.placement is not None
+                    and (self.placed_at is None or stamp >= self.placed_at) and self.holds_edge(q)):
+                self.held_from = stamp
+
+    def holds_edge(self, q):
+        """Whether the gripper at joints ``q`` is at the placed strip's flat edge
+        (``EDGE_TOLERANCE``), where the fold begins.
+
+        Frames of a fold come from then on. Until the camera's source has the new strip,
+        it still shows the last one where the gripper left it, with current stamps: a
+        lagging fake hardware placed its twin's new strip only after the estimator had
+        the placement, and the last fold's strip, held at the end of its forward phase,
+        went into the next fold's fit as its first frame (over DDS beside a busy core:
+        sample 190 of the pliable trajectory, in a fold on the firm one; the stalled-
+        estimator test ended at +19.6 %, the truth outside the range)."""
+        grasp = grasp_poses_of(self.cell, q, self.data)[self.arm]
+        x, y, theta = fold_plane_pose(self.cell.world_from_table, self.placement, grasp)
+        return (abs(x) <= EDGE_TOLERANCE and y <= Y_REST + EDGE_TOLERANCE
+                and abs(math.remainder(theta - math.pi, 2 * math.pi)) <= self.angle_tolerance)
 
     def has_joint_state(self, stamp):
         """Whether a joint state at or after ``stamp`` has come (the frame's pose is known)."""
@@ -141,6 +174,9 @@ class InFoldSession:
         if self.placed_at is not None and stamp < self.placed_at:
             raise FrameRejected(f'stamped {self.placed_at - stamp:.2f} s before the strip was placed: '
                                 "of the fold before (a camera's late frame)")
+        if self.held_from is None or stamp < self.held_from:
+            raise FrameRejected("stamped before the gripper took the strip's edge: the fold has not "
+                                'begun (the camera may still show the last strip)')
         q = self.joints_at(stamp)
         grasp = grasp_poses_of(self.cell, q, self.data)[self.arm]
         pose = np.array(fold_plane_pose(self.cell.world_from_table, self.placement, grasp))

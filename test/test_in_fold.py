@@ -212,3 +212,45 @@ def test_a_frame_stamped_before_the_strips_placement_is_not_of_its_fold(table):
     with pytest.raises(FrameRejected, match='before the strip was placed'):
         session.frame(99.0, np.zeros((3, 3)))
     assert session.frames_rejected == 1
+
+
+def test_a_frame_before_the_gripper_holds_the_strips_edge_is_not_of_its_fold(table):
+    """in_fold_session.holds_edge: until the camera's source has the new strip it shows the
+    last one where the gripper left it, with current stamps; over DDS beside a busy core
+    such a frame (the last fold's forward end) was the next fold's first and the estimate
+    ended +19.6 % with the truth outside its range. Frames count from the first joint
+    state after the placement with the gripper at the strip's edge."""
+    from types import SimpleNamespace
+
+    from folding_cli.fold_client import default_placement
+    from folding_executor.execution import solve_fold_joints
+    from folding_planner.strip.model import Y_REST
+    from folding_workcell.cell import load_checked_cell
+    from folding_workcell.categories import load_default_categories
+    from folding_workcell.placement import StripPlacement
+    from material_estimator.in_fold_session import EDGE_TOLERANCE, InFoldSession
+
+    config, cell = load_checked_cell(None)
+    session = InFoldSession(cell, config, load_default_categories(), dict(
+        noise=0.001, systematic=0.01, pose_tolerance=0.001, outlier_distance=0.02), plane_tolerance=0.3,
+        joint_state_gap=0.025)
+    session.add_tables(table.length, [table])
+    placement = StripPlacement(**{**default_placement(), 'length': table.length})
+    # the fold path's first sample (the edge), and one 3 EDGE_TOLERANCE up
+    path = SimpleNamespace(x=np.zeros(2), y=np.array([Y_REST, Y_REST + 3 * EDGE_TOLERANCE]),
+                           theta=np.full(2, math.pi))
+    at_edge, above = solve_fold_joints(cell, config, placement, path, cell.home).joint_path.q
+    session.place(placement, stamp=100.0)
+    session.joint_state(100.5, above)
+    with pytest.raises(FrameRejected, match="before the gripper took the strip's edge"):
+        session.frame(100.5, np.zeros((3, 3)))
+    assert session.holds_edge(at_edge) and not session.holds_edge(above)
+    session.joint_state(101.0, at_edge)
+    session.joint_state(101.01, above)
+    with pytest.raises(FrameRejected, match="before the gripper took the strip's edge"):
+        session.frame(100.5, np.zeros((3, 3)))
+    # from the hold on the frame is the fit's to judge (here: three points at the origin)
+    with pytest.raises(FrameRejected) as later:
+        session.frame(101.005, np.zeros((3, 3)))
+    assert "strip's edge" not in str(later.value)
+    assert session.frames_rejected == 3

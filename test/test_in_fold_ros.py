@@ -132,6 +132,14 @@ def test_an_estimator_stalled_during_the_lift_fits_no_frame_whose_pose_was_lost(
           f'{last.frames_rejected} rejected; table of eta_t {last.trajectory_eta_t:.3g}, samples '
           f'{estimates[0].sample}-{last.sample} (trajectories: {sorted({e.trajectory_eta_t for e in estimates})}), '
           f'largest lag {max(probe.estimate_lags[before:]):.2f} s, residual {1e3 * last.residual:.2f} mm')
+    # The fold's own estimates (their frame count grows from its placement on), every fifth:
+    # where a bias enters, and on which table, says which frames carried it.
+    own = len(estimates) - 1
+    while own > 0 and estimates[own - 1].frames < estimates[own].frames:
+        own -= 1
+    print('trail (sample: deviation, frames, table, rejected): ' + ', '.join(
+        f'{e.sample}: {100 * (e.eta / 3.0e5 - 1):+.0f} %, {e.frames}, {e.trajectory_eta_t:.2g}, '
+        f'{e.frames_rejected}' for e in estimates[own::5] + [last]))
     assert last.eta_min <= 3.0e5 <= last.eta_max
     assert last.trajectory_eta_t == FIRM
     # The residual is the camera's noise (1 mm, fake_hardware.yaml), not a misfit.
