@@ -46,7 +46,6 @@ frame goes out (the real strip is moving by itself). ``enabled`` switches the
 camera off and on (a camera that stops publishing).
 """
 
-import math
 import threading
 import time
 
@@ -54,9 +53,8 @@ import numpy as np
 
 from folding_common.errors import FoldingCellError
 from folding_workcell.strip_camera import observe_profile
-from folding_workcell.strip_twin import strip_points_in_world
+from folding_workcell.strip_twin import at_flat_edge, strip_points_in_world
 from folding_planner.clamped_strip import ClampedStrip
-from folding_planner.strip.model import Y_REST
 
 # Longest step of the twin along the executed path (fraction of l, in the
 # clamped strip's pose distance, the angle weighted as the trajectories'
@@ -128,9 +126,7 @@ class LiveTwin:
 
     def holds_edge(self, pose):
         """Whether the gripper is at the flat strip's edge (it takes hold there)."""
-        x, y, theta = pose
-        return (abs(x) <= self.grasp_tolerance and y <= Y_REST + self.grasp_tolerance
-                and abs(math.remainder(theta - math.pi, 2 * math.pi)) <= self.angle_tolerance)
+        return at_flat_edge(pose, self.grasp_tolerance, self.angle_tolerance)
 
     def _run(self):
         placement, holding, lost = None, False, False

@@ -58,6 +58,15 @@ def fold_plane_pose(world_from_table, placement, pose):
     return float(offset @ u), float(offset @ e), math.atan2(float(tangent @ e), float(tangent @ u))
 
 
+def at_flat_edge(pose, position_tolerance, angle_tolerance):
+    """Whether a fold-plane gripper ``pose`` ``(x, y, theta)`` is at the flat strip's edge,
+    where it takes hold: ``|x|`` and ``y - Y_REST`` within ``position_tolerance``, theta
+    within ``angle_tolerance`` of pi (modulo a turn)."""
+    x, y, theta = pose
+    return (abs(x) <= position_tolerance and y <= Y_REST + position_tolerance
+            and abs(math.remainder(theta - math.pi, 2 * math.pi)) <= angle_tolerance)
+
+
 def executed_fold_path(x, y, theta, table_height, position_tolerance, angle_tolerance):
     """The samples from the last one where the gripper holds the flat strip's
     edge: ``|x| <= tol``, ``y <= table_height + tol``, ``|theta - pi| <= tol``

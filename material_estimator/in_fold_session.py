@@ -29,17 +29,15 @@ camera's noise (test_in_fold_ros).
 """
 
 import collections
-import math
 import threading
 
 import numpy as np
 
 from folding_common.errors import InvalidInputError
-from folding_planner.strip.model import Y_REST
 from folding_workcell.cell import grasp_poses_of
 from folding_workcell.placement import assign_grasps
 from folding_workcell.strip_camera import world_to_profile
-from folding_workcell.strip_twin import fold_plane_pose
+from folding_workcell.strip_twin import at_flat_edge, fold_plane_pose
 from material_estimator.in_fold_fit import FrameRejected, InFoldFit
 
 # Joint states kept for looking up a frame's pose [s]: as long as the clouds the
@@ -129,9 +127,8 @@ class InFoldSession:
         sample 190 of the pliable trajectory, in a fold on the firm one; the stalled-
         estimator test ended at +19.6 %, the truth outside the range)."""
         grasp = grasp_poses_of(self.cell, q, self.data)[self.arm]
-        x, y, theta = fold_plane_pose(self.cell.world_from_table, self.placement, grasp)
-        return (abs(x) <= EDGE_TOLERANCE and y <= Y_REST + EDGE_TOLERANCE
-                and abs(math.remainder(theta - math.pi, 2 * math.pi)) <= self.angle_tolerance)
+        return at_flat_edge(fold_plane_pose(self.cell.world_from_table, self.placement, grasp),
+                            EDGE_TOLERANCE, self.angle_tolerance)
 
     def has_joint_state(self, stamp):
         """Whether a joint state at or after ``stamp`` has come (the frame's pose is known)."""
